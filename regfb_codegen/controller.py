@@ -1,0 +1,275 @@
+"""The regional feedback controller, Eqs. (47)-(59), assembled into a frozen :class:`Model`.
+
+Stage 2 of the pipeline: :func:`build` takes a validated :class:`~regfb_codegen.spec.Spec` and
+returns a :class:`~regfb_codegen.model.Model` of named CasADi SX functions.
+
+Quantities are built with respect to task-space symbols (``x``, ``x_d``, ``r``) first, wrapped in
+named functions, and then composed with the kinematics ``x(q)``, ``r(q)``.
+
+Deviation from the paper's formula at singular configurations (Remark 6)
+-----------------------------------------------------------------------
+Eq. (53) contains ``J_x^+ = J_x^T (J_x J_x^T)^{-1}``, which does not exist where ``J_x`` is
+singular (``q2 = 0`` or ``pi`` for the 2-link arm). The paper's weight region keeps ``w = 0``
+there, and where ``w = 0`` both ``A = u (dw/dx)^T`` and ``xd_f = w (...)`` vanish, so the law
+reduces to the form of Remark 6 without ``J_x^+``. Evaluated literally, the formula would still
+form ``0 * inf``. We therefore use ``G = J_x J_x^T`` only where some ``w_i > 0`` and the identity
+elsewhere: ``J_x^+ := J_x^T [w > 0 ? G : I]^{-1}``. Where ``w > 0`` this is exactly the paper's
+``J_x^+``; where ``w = 0`` it multiplies only zeros (``A = 0``, ``xd_f = 0``), so ``q_r``, ``tau``
+and ``dtheta/dt`` equal the paper's values wherever the paper's formula is defined, and are finite
+(no NaN or inf in any intermediate) at the singular configurations. The test suite checks both.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import casadi as ca
+import numpy as np
+
+from .expr import parse_expression
+from .model import Model
+from .potentials import desired_potential, reaching_potential
+from .regions import reaching_components, task_boundary, weight
+from .robot import (
+    base_parameters,
+    planar_dynamics,
+    standard_parameter_names,
+    standard_parameters,
+)
+from .spec import Spec
+from .taskspace import task_dimension, task_map
+
+__all__ = ["build", "small_inverse"]
+
+
+def small_inverse(a: ca.SX) -> ca.SX:
+    """Inverse of a small square SX matrix by the adjugate (n <= 3) or symbolic LU (n > 3)."""
+    n = a.shape[0]
+    if n == 1:
+        return 1 / a
+    if n == 2:
+        det = a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]
+        adj = ca.vertcat(ca.horzcat(a[1, 1], -a[0, 1]), ca.horzcat(-a[1, 0], a[0, 0]))
+        return adj / det
+    if n == 3:
+        cof = ca.SX.zeros(3, 3)
+        for i in range(3):
+            for j in range(3):
+                r = [k for k in range(3) if k != i]
+                c = [k for k in range(3) if k != j]
+                minor = a[r[0], c[0]] * a[r[1], c[1]] - a[r[0], c[1]] * a[r[1], c[0]]
+                cof[i, j] = (-1) ** (i + j) * minor
+        det = a[0, 0] * cof[0, 0] + a[0, 1] * cof[0, 1] + a[0, 2] * cof[0, 2]
+        return cof.T / det
+    return ca.solve(a, ca.SX.eye(n))
+
+
+def _diag(values: Sequence[float], n: int, spec: Spec, key: str) -> ca.DM:
+    vals = list(values)
+    if len(vals) == 1:
+        vals = vals * n
+    if len(vals) != n:
+        raise spec.error(key, f"expected 1 or {n} entries, found {len(vals)}")
+    return ca.diag(ca.DM(vals))
+
+
+def build(spec: Spec) -> Model:
+    """Build the symbolic model of a spec (Eqs. 1-59) and freeze it.
+
+    Parameters
+    ----------
+    spec : Spec
+        A validated spec (:func:`regfb_codegen.load_spec`).
+
+    Returns
+    -------
+    Model
+        The frozen model with the named functions listed in :mod:`regfb_codegen.model`.
+    """
+    robot = spec.robot
+    n = robot.n
+    N = spec.N
+    ctl = spec.controller
+    kp, ax, ar = ctl.k_p, ctl.alpha_x, ctl.alpha_r
+    Ks = _diag(ctl.K_s, n, spec, "controller.K_s")
+
+    q = ca.SX.sym("q", n)
+    qd = ca.SX.sym("qd", n)
+    t = ca.SX.sym("t")
+
+    # ---- kinematics, Eqs. (3)-(6)
+    x_q, Jx_q = task_map(robot, spec.x, q)
+    r_q, Jr_q = task_map(robot, spec.r, q)
+    nx, nr = task_dimension(robot, spec.x), task_dimension(robot, spec.r)
+    if nx > n:
+        raise spec.error("task.x", f"dim x = {nx} exceeds the number of joints {n}")
+    f_kin = ca.Function(
+        "kinematics", [q], [x_q, Jx_q, r_q, Jr_q], ["q"], ["x", "J_x", "r", "J_r"]
+    )
+
+    # ---- task-space symbols
+    xs = ca.SX.sym("x", nx)
+    xds = ca.SX.sym("x_d", nx)
+    rs = ca.SX.sym("r", nr)
+    feats = spec.features
+    m = len(feats)
+    dims = [len(ft.external.center) for ft in feats]
+    offs = np.cumsum([0] + dims)
+    blk = [slice(int(offs[i]), int(offs[i + 1])) for i in range(m)]
+    x_blocks = [xs[b] for b in blk]
+    xd_blocks = [xds[b] for b in blk]
+
+    # ---- potentials and regional errors, Eqs. (28)-(46)
+    comps = reaching_components(spec.reaching, rs, spec.r.kind == "joint")
+    pr = reaching_potential(comps, N)
+    de_r = ca.gradient(pr, rs)  # Eq. (33)
+    f_pot_r = ca.Function("potential_r", [rs], [kp * ar * pr, de_r], ["r"], ["P_R", "de_r"])
+    pdb = desired_potential(x_blocks, xd_blocks, feats, N)
+    de_x = ca.gradient(pdb, xs)  # Eq. (41), x_d held fixed
+    f_pot_x = ca.Function(
+        "potential_x", [xs, xds], [kp * ax * pdb, de_x], ["x", "x_d"], ["P_D", "de_x"]
+    )
+
+    # ---- weight factor (A.1)-(A.3) and desired trajectory (48)-(52)
+    w = ca.vertcat(*[weight(x_blocks[i], ft.external, ft.internal) for i, ft in enumerate(feats)])
+    dw_dx = ca.jacobian(w, xs)
+    f_weight = ca.Function("weight", [xs], [w, dw_dx], ["x"], ["w", "dw_dx"])
+
+    xv_parts, xc_parts = [], []
+    for i, ft in enumerate(feats):
+        tr = ft.trajectory
+        for k, text in enumerate(tr.varying):
+            xv_parts.append(parse_expression(text, ["t"]).casadi({"t": t}))
+            xc_parts.append(tr.constant[k])
+        for k in range(dims[i]):
+            if not ft.task.lower[k] < tr.constant[k] < ft.task.upper[k]:
+                raise spec.error(
+                    "trajectory.constant",
+                    f"the constant part x_c[{k}] = {tr.constant[k]} must lie strictly inside the "
+                    f"task region ({ft.task.lower[k]}, {ft.task.upper[k]}) (Eq. 27)",
+                )
+    x_v = ca.vertcat(*xv_parts)
+    x_c = ca.DM(xc_parts)
+    xv_dot = ca.jacobian(x_v, t)
+    w_full = ca.vertcat(*[ca.repmat(w[i], dims[i], 1) for i in range(m)])
+    x_d = x_c + w_full * x_v  # Eq. (49)
+    x_dn = x_c + x_v  # Eq. (48)
+    xb = ca.vertcat(*[task_boundary(x_blocks[i], x_d[blk[i]], ft.task) for i, ft in enumerate(feats)])
+    ratio = (xb - xs) / (xb - x_d)
+    A = ca.SX.zeros(nx, nx)
+    for i in range(m):
+        u = x_v[blk[i]] * ratio[blk[i]]
+        A[blk[i], blk[i]] = ca.mtimes(u, dw_dx[i, blk[i]])  # Eq. (51), block of (52)
+    xd_f = w_full * xv_dot * ratio  # Eq. (51)
+    f_desired = ca.Function(
+        "desired", [xs, t], [x_d, x_dn, A, xd_f], ["x", "t"], ["x_d", "x_d_nominal", "A", "xd_f"]
+    )
+
+    # ---- compose with the kinematics
+    w_q, _ = f_weight(x_q)
+    xd_q, xdn_q, A_q, xdf_q = f_desired(x_q, t)
+    PD_q, dex_q = f_pot_x(x_q, xd_q)
+    PR_q, der_q = f_pot_r(r_q)
+
+    # ---- reference velocity, Eq. (53), with the guarded pseudo-inverse (module docstring)
+    active = ca.mmax(w_q) > 0
+    G = ca.mtimes(Jx_q, Jx_q.T)
+    G_safe = ca.if_else(active, G, ca.SX.eye(nx))
+    Jp = ca.mtimes(Jx_q.T, small_inverse(G_safe))
+    B = ca.SX.eye(n) - ca.mtimes([Jp, A_q, Jx_q])
+    rhs = ca.mtimes(Jp, xdf_q) - ax * ca.mtimes(Jx_q.T, dex_q) - ar * ca.mtimes(Jr_q.T, der_q)
+    qd_r = ca.mtimes(small_inverse(B), rhs)
+    qdd_r = ca.mtimes(ca.jacobian(qd_r, q), qd) + ca.jacobian(qd_r, t)
+    f_qd_ref = ca.Function("qd_ref", [q, t], [qd_r], ["q", "t"], ["qd_r"])
+    f_qdd_ref = ca.Function("qdd_ref", [q, qd, t], [qdd_r], ["q", "qd", "t"], ["qdd_r"])
+
+    # ---- dynamics and regressor, Eqs. (1)-(2)
+    if robot.kind != "planar":  # pragma: no cover - the loader admits planar only
+        raise spec.error("robot.kind", "only planar chains are supported")
+    dyn = planar_dynamics(robot)
+    pi_names = standard_parameter_names(n)
+    keep, K, theta_names = base_parameters(dyn, pi_names)
+    p = len(keep)
+    Yb = dyn.Y[:, keep]
+    f_reg = ca.Function(
+        "regressor", [dyn.q, dyn.qd, dyn.qd_r, dyn.qdd_r], [Yb], ["q", "qd", "qd_r", "qdd_r"], ["Y"]
+    )
+    f_dyn = ca.Function(
+        "dynamics", [dyn.q, dyn.qd, dyn.pi], [dyn.M, dyn.C, dyn.g], ["q", "qd", "pi"], ["M", "C", "g"]
+    )
+    tau_in = ca.SX.sym("tau", n)
+    qdd = ca.mtimes(small_inverse(dyn.M), tau_in - ca.mtimes(dyn.C, dyn.qd) - dyn.g)
+    f_plant = ca.Function(
+        "plant", [dyn.q, dyn.qd, tau_in, dyn.pi], [qdd], ["q", "qd", "tau", "pi"], ["qdd"]
+    )
+
+    # ---- control law (54) and adaptation law (55)
+    th_hat = ca.SX.sym("theta_hat", p)
+    Ld = _diag(spec.adaptation.L_d, p, spec, "adaptation.L_d")
+    s = qd - qd_r
+    Y = f_reg(q, qd, qd_r, qdd_r)
+    v = ax * ca.mtimes(Jx_q.T, dex_q) + ar * ca.mtimes(Jr_q.T, der_q)
+    tau = -ca.mtimes(B.T, kp * v) - ca.mtimes(Ks, s) + ca.mtimes(Y, th_hat)
+    th_dot = -ca.mtimes([Ld, Y.T, s])
+    f_ctl = ca.Function(
+        "controller", [q, qd, t, th_hat], [tau, th_dot], ["q", "qd", "t", "theta_hat"],
+        ["tau", "theta_hat_dot"],
+    )
+
+    # ---- Lyapunov function (58) and the right side of (59)
+    th = ca.SX.sym("theta", p)
+    acc = ca.SX.sym("a", n)
+    zero = ca.SX.zeros(n)
+    M_th = ca.jacobian(ca.mtimes(f_reg(q, zero, zero, acc), th), acc)  # M(q) in base parameters
+    dth = th - th_hat
+    V = 0.5 * ca.mtimes([s.T, M_th, s]) + PD_q + PR_q
+    V += 0.5 * ca.mtimes([dth.T, ca.diag(1.0 / ca.diag(Ld)), dth])
+    Vdot = -ca.mtimes([s.T, Ks, s]) - kp * ca.sumsqr(v)
+    f_lyap = ca.Function(
+        "lyapunov", [q, qd, t, th_hat, th], [V, Vdot], ["q", "qd", "t", "theta_hat", "theta"],
+        ["V", "Vdot"],
+    )
+    r_act = ca.if_else(ca.norm_inf(der_q) > 0, 1, 0)
+    x_act = ca.if_else(ca.norm_inf(dex_q) > 0, 1, 0)
+    det_B = ca.det(B) if n <= 3 else ca.SX(float("nan"))
+    f_diag = ca.Function(
+        "diagnostics",
+        [q, qd, t, th_hat, th],
+        [x_q, xd_q, xdn_q, w_q, dex_q, der_q, s, qd_r, V, Vdot, r_act, x_act, det_B],
+        ["q", "qd", "t", "theta_hat", "theta"],
+        ["x", "x_d", "x_d_nominal", "w", "de_x", "de_r", "s", "qd_r", "V", "Vdot",
+         "r_active", "x_active", "det_B"],
+    )
+
+    functions = {
+        f.name(): f
+        for f in (f_ctl, f_diag, f_plant, f_kin, f_pot_r, f_pot_x, f_weight, f_desired,
+                  f_qd_ref, f_qdd_ref, f_reg, f_dyn, f_lyap)
+    }
+
+    pi_nom = standard_parameters(robot.links)
+    pi_true = standard_parameters(spec.simulation.plant)
+    if spec.adaptation.theta0 is None:
+        theta0 = K @ pi_nom
+    else:
+        theta0 = np.array(spec.adaptation.theta0, dtype=float)
+        if theta0.shape != (p,):
+            raise spec.error(
+                "adaptation.theta0",
+                f"expected 'nominal' or {p} numbers (the base parameters {list(theta_names)}), "
+                f"found {theta0.size}",
+            )
+    return Model(
+        spec=spec,
+        n=n,
+        nx=nx,
+        nr=nr,
+        m=m,
+        theta_names=theta_names,
+        pi_names=pi_names,
+        base_matrix=tuple(tuple(float(v) for v in row) for row in K),
+        theta_hat0=tuple(float(v) for v in theta0),
+        pi_true=tuple(float(v) for v in pi_true),
+        theta_true=tuple(float(v) for v in K @ pi_true),
+        functions=functions,
+    )

@@ -1,0 +1,101 @@
+"""The frozen model: stage 2 of the pipeline (spec -> **model** -> generated files).
+
+:func:`regfb_codegen.build` turns a :class:`~regfb_codegen.spec.Spec` into a :class:`Model`, a
+frozen object holding named CasADi functions whose inputs and outputs are named (``name_in()``,
+``name_out()``). Every later stage (codegen, simulation, verification) takes the model.
+
+Function contract (sizes: n joints, nx = dim x, nr = dim r, p = number of base parameters,
+m feature points, ns = number of standard inertial parameters = 4 per link):
+
+============== ===================================== =============================================
+name           inputs                                outputs
+============== ===================================== =============================================
+controller     q[n], qd[n], t[1], theta_hat[p]        tau[n], theta_hat_dot[p]          (54), (55)
+diagnostics    q[n], qd[n], t[1], theta_hat[p],       x[nx], x_d[nx], x_d_nominal[nx], w[m],
+               theta[p]                               de_x[nx], de_r[nr], s[n], qd_r[n], V[1],
+                                                      Vdot[1], r_active[1], x_active[1], det_B[1]
+plant          q[n], qd[n], tau[n], pi[ns]            qdd[n]          forward dynamics of (1)
+kinematics     q[n]                                   x[nx], J_x[nx x n], r[nr], J_r[nr x n]
+potential_r    r[nr]                                  P_R[1], de_r[nr]                  (32), (33)
+potential_x    x[nx], x_d[nx]                         P_D[1], de_x[nx]                  (40), (41)
+weight         x[nx]                                  w[m], dw_dx[m x nx]               (A.1)
+desired        x[nx], t[1]                            x_d[nx], x_d_nominal[nx], A[nx x nx], xd_f[nx]
+qd_ref         q[n], t[1]                             qd_r[n]                           (53)
+qdd_ref        q[n], qd[n], t[1]                      qdd_r[n]            by AD of (53)
+regressor      q[n], qd[n], qd_r[n], qdd_r[n]         Y[n x p]                          (2)
+dynamics       q[n], qd[n], pi[ns]                    M[n x n], C[n x n], g[n]          (1)
+lyapunov       q[n], qd[n], t[1], theta_hat[p],       V[1], Vdot[1]                     (58), (59)
+               theta[p]
+============== ===================================== =============================================
+
+``Vdot`` is the right side of (59): ``-s' K_s s - k_p |alpha_x J_x' de_x + alpha_r J_r' de_r|^2``.
+``r_active`` / ``x_active`` are 1.0 where the r- / x-feedback term is non-zero, else 0.0.
+``det_B`` is ``det(I_n - J_x^+ A J_x)``, the matrix inverted in (53).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # pragma: no cover
+    import casadi
+
+    from .spec import Spec
+
+__all__ = ["Model", "GENERATED_FUNCTIONS"]
+
+#: The functions written to C and Python by the code generator, in this order.
+GENERATED_FUNCTIONS: tuple[str, ...] = ("controller", "diagnostics", "plant")
+
+
+@dataclass(frozen=True)
+class Model:
+    """A built regional feedback controller (immutable).
+
+    Attributes
+    ----------
+    spec : Spec
+        The spec it was built from.
+    n, nx, nr, m : int
+        Joints, dimension of x, dimension of r, feature points.
+    theta_names : tuple of str
+        Meaning of each entry of theta (base parameters), e.g. ``"I1 + m2*l1^2 + I2 + ..."``.
+    pi_names : tuple of str
+        Names of the standard inertial parameters (inputs ``pi`` of ``plant``/``dynamics``).
+    base_matrix : tuple of tuple of float
+        ``theta = base_matrix @ pi`` (p x ns): base parameters from standard ones.
+    theta_hat0 : tuple of float
+        Initial estimate theta_hat(0) (base parameters).
+    pi_true : tuple of float
+        Standard parameters of the simulated (true) plant.
+    theta_true : tuple of float
+        ``base_matrix @ pi_true``.
+    functions : Mapping[str, casadi.Function]
+        The named functions of the table above.
+    """
+
+    spec: Spec
+    n: int
+    nx: int
+    nr: int
+    m: int
+    theta_names: tuple[str, ...]
+    pi_names: tuple[str, ...]
+    base_matrix: tuple[tuple[float, ...], ...]
+    theta_hat0: tuple[float, ...]
+    pi_true: tuple[float, ...]
+    theta_true: tuple[float, ...]
+    functions: Mapping[str, casadi.Function] = field(repr=False)
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    @property
+    def p(self) -> int:
+        return len(self.theta_names)
+
+    def __getitem__(self, name: str) -> casadi.Function:
+        return self.functions[name]

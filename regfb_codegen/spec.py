@@ -1,0 +1,300 @@
+"""The spec: a YAML file declaring robot, task variables, regions, potentials, trajectory, gains,
+adaptation, simulation and code-generation options.
+
+Stage 1 of the pipeline (validate -> build -> generate -> render): :func:`load_spec` reads and
+validates a file and returns a frozen :class:`Spec`; nothing downstream reads YAML.
+
+Numbers of the paper are kept as printed; numeric fields accept either numbers or constant
+expressions such as ``pi/15`` (parsed by :mod:`regfb_codegen.expr`, never ``eval``).
+The key reference is ``docs/spec.md``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal, Union
+
+__all__ = [
+    "Link",
+    "Robot",
+    "TaskVariable",
+    "JointRegion",
+    "SuperellipseRegion",
+    "BoxRegion",
+    "ExpressionRegion",
+    "ReachingRegion",
+    "Weight",
+    "DesiredExternal",
+    "DesiredInternal",
+    "TaskRegion",
+    "Trajectory",
+    "Feature",
+    "Controller",
+    "Adaptation",
+    "PlantLink",
+    "Simulation",
+    "Codegen",
+    "Spec",
+    "load_spec",
+]
+
+Vec = tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Link:
+    """One link of a planar serial chain of revolute joints (model / nominal values).
+
+    ``length`` [m] from joint i to joint i+1; ``mass`` [kg]; ``com`` [m] centre of mass in the
+    link frame (x along the link); ``inertia`` [kg m^2] about the z axis through the centre of mass.
+    """
+
+    length: float
+    mass: float
+    com: tuple[float, float]
+    inertia: float
+
+
+@dataclass(frozen=True)
+class Robot:
+    """The robot: ``kind`` is ``"planar"`` (revolute joints about z, links in the x-y plane)."""
+
+    kind: Literal["planar"]
+    links: tuple[Link, ...]
+    gravity: tuple[float, float]  # [m/s^2] in the plane of motion; (0, 0) for a horizontal SCARA
+
+    @property
+    def n(self) -> int:
+        return len(self.links)
+
+
+@dataclass(frozen=True)
+class TaskVariable:
+    """A task variable, Eqs. (3)-(6): ``joint`` (r = q) or ``cartesian`` (tool point in the plane).
+
+    ``tool`` [m] is the tool offset in the frame of the last link (cartesian only).
+    """
+
+    kind: Literal["joint", "cartesian"]
+    tool: tuple[float, float] = (0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class JointRegion:
+    """Joint-space band of Eqs. (7)-(8) on joint ``joint`` (1-based).
+
+    external: ``h = b^2 - (q_j - c)^2 >= 0``; internal: ``h = (q_j - c)^2 - b^2 <= 0``,
+    with ``b = half_width`` [rad] and ``c = center`` [rad].
+    """
+
+    side: Literal["external", "internal"]
+    k_r: float
+    joint: int
+    center: float
+    half_width: float
+
+
+@dataclass(frozen=True)
+class SuperellipseRegion:
+    """Superellipse in r: external ``h = 1 - sum(((r-c)/a)^n) >= 0``, internal ``h = -(...) <= 0``."""
+
+    side: Literal["external", "internal"]
+    k_r: float
+    center: Vec
+    semi_axes: Vec
+    order: int
+
+
+@dataclass(frozen=True)
+class BoxRegion:
+    """Per-axis box of Eq. (15), external only, vector valued (one component per axis k):
+
+    ``h_k = (r_k - c_k)^2 / (b_k - c_k)^2 - 1 >= 0`` with ``b_k = lower_k`` where ``r_k <= c_k``
+    and ``upper_k`` otherwise (``lower`` and ``upper`` are absolute boundary positions).
+    """
+
+    side: Literal["external"]
+    k_r: float
+    center: Vec
+    lower: Vec
+    upper: Vec
+
+
+@dataclass(frozen=True)
+class ExpressionRegion:
+    """A region function ``h(r)`` given as an expression of ``r1..r_nr`` (and ``q1..qn`` when r = q).
+
+    Sign convention of the paper: external regions use r-feedback where ``h >= 0`` (Eq. 18),
+    internal regions where ``h <= 0`` (Eq. 19).
+    """
+
+    side: Literal["external", "internal"]
+    k_r: float
+    expression: str
+
+
+ReachingRegion = Union[JointRegion, SuperellipseRegion, BoxRegion, ExpressionRegion]
+
+
+@dataclass(frozen=True)
+class Weight:
+    """Weight-factor region of Appendix A: semi-axes ``c`` (external) or ``d`` (internal), and
+    ``kappa`` (kappa_w < 1). Centre and order are those of the region it belongs to."""
+
+    semi_axes: Vec
+    kappa: float
+
+
+@dataclass(frozen=True)
+class DesiredExternal:
+    """External x-region, Eqs. (22), (34), (35): x-feedback feasible where ``f_E <= 0``."""
+
+    center: Vec
+    semi_axes: Vec  # a_ik
+    order: int  # n_Ei (even)
+    kappa: float  # 0 < kappa_E < 1
+    k_x: float  # k_xEi
+    weight: Weight  # c_ik, kappa_wi
+
+
+@dataclass(frozen=True)
+class DesiredInternal:
+    """Internal x-region, Eqs. (23), (37), (38): x-feedback infeasible where ``f_I < 0``."""
+
+    center: Vec
+    semi_axes: Vec  # b_ijk
+    order: int  # n_Iij (even)
+    kappa: float  # kappa_I > 1
+    k_x: float  # k_xIij
+    k_c: float  # k_cij of Eq. (40)
+    weight: Weight  # d_ijk, kappa_wij
+
+
+@dataclass(frozen=True)
+class TaskRegion:
+    """Task-oriented region of Eqs. (26)-(27), (39): absolute boundary positions per axis and side
+    (``lower`` used where ``x_k <= x_dk``, ``upper`` otherwise) and gain ``k_T``."""
+
+    lower: Vec
+    upper: Vec
+    k_T: float
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Desired trajectory, Eqs. (48)-(49): ``x_d = x_c + w(x) x_v(t)``.
+
+    ``varying`` holds one expression of ``t`` per axis; ``period`` [s] is used by the metrics
+    (the "last period" of a run)."""
+
+    constant: Vec
+    varying: tuple[str, ...]
+    period: float
+
+
+@dataclass(frozen=True)
+class Feature:
+    """Everything of one feature point i: its x-regions, task region and trajectory."""
+
+    external: DesiredExternal
+    internal: tuple[DesiredInternal, ...]
+    task: TaskRegion
+    trajectory: Trajectory
+
+
+@dataclass(frozen=True)
+class Controller:
+    """Gains of the control law (53)-(54)."""
+
+    k_p: float
+    alpha_x: float
+    alpha_r: float
+    K_s: Vec  # diagonal of K_s
+
+
+@dataclass(frozen=True)
+class Adaptation:
+    """Adaptation law (55): diagonal of ``L_d`` (one entry per base parameter, or one entry used
+    for all) and the initial estimate ``theta0`` (``None`` = the nominal parameters of ``robot``)."""
+
+    L_d: Vec
+    theta0: Vec | None
+
+
+@dataclass(frozen=True)
+class PlantLink:
+    """True inertial parameters of one link of the simulated plant (units as in :class:`Link`)."""
+
+    mass: float
+    com: tuple[float, float]
+    inertia: float
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """Simulation set-up: true plant, initial state, duration, control rate and tolerances."""
+
+    plant: tuple[PlantLink, ...]
+    q0: Vec
+    qd0: Vec
+    duration: float
+    rate_hz: float
+    rtol: float = 1e-9
+    atol: float = 1e-11
+    mode: Literal["continuous", "sampled"] = "sampled"
+    backend: Literal["symbolic", "python", "c"] = "c"
+
+
+@dataclass(frozen=True)
+class Codegen:
+    """Code-generation options: ``prefix`` of every C symbol (``<prefix>_controller`` ...)."""
+
+    prefix: str
+    real: Literal["double"] = "double"
+
+
+@dataclass(frozen=True)
+class Spec:
+    """A validated spec. Frozen: pass it from stage to stage.
+
+    ``lines`` maps key paths (``regions.desired.external[0].kappa``) to 1-based lines of ``file``,
+    so later stages can report errors at the right place; ``sha256`` hashes the file's bytes.
+    """
+
+    name: str
+    description: str
+    robot: Robot
+    r: TaskVariable
+    x: TaskVariable
+    reaching: tuple[ReachingRegion, ...]
+    features: tuple[Feature, ...]
+    N: int
+    controller: Controller
+    adaptation: Adaptation
+    simulation: Simulation
+    codegen: Codegen
+    file: str = ""
+    sha256: str = ""
+    lines: dict[str, int] = field(default_factory=dict, compare=False, hash=False)
+
+    def line_of(self, key: str) -> int | None:
+        """Line of key path ``key`` (or of its nearest enclosing key) in the spec file."""
+        k = key
+        while k:
+            if k in self.lines:
+                return self.lines[k]
+            cut = max(k.rfind("."), k.rfind("["))
+            k = k[:cut] if cut > 0 else ""
+        return None
+
+    def error(self, key: str, message: str) -> "SpecError":
+        """A :class:`SpecError` located at ``key`` of this spec (for checks done after loading)."""
+        from .errors import SpecError
+
+        return SpecError(message, file=self.file or None, line=self.line_of(key), key=key)
+
+
+def load_spec(path: str) -> Spec:  # implemented below by the loader section
+    from ._spec_loader import load_spec as _load
+
+    return _load(path)
