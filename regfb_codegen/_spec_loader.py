@@ -1,0 +1,1017 @@
+"""Reading and validating a spec file (stage 1 of the pipeline).
+
+:func:`load_spec` reads a YAML file with a :class:`yaml.SafeLoader` subclass that records the
+1-based line of every mapping key and sequence item under its key path
+(``regions.desired.external[0].kappa``, ``robot.links[1].mass``), validates every section against
+the layout of ``specs/paper_5_1_singularity.yaml`` and the constraints the paper states, and
+returns a frozen :class:`~regfb_codegen.spec.Spec`. Every problem is reported as one
+:class:`~regfb_codegen.errors.SpecError` naming the file, the line, the key path, what was
+expected and what was found. The key reference is ``docs/spec.md``.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import difflib
+import hashlib
+import math
+import os
+import re
+from collections.abc import Sequence
+from typing import Any
+
+import yaml
+
+from .errors import ExpressionError, SpecError
+from .expr import constant_value, parse_expression
+from .spec import (
+    Adaptation,
+    BoxRegion,
+    Codegen,
+    Controller,
+    DesiredExternal,
+    DesiredInternal,
+    ExpressionRegion,
+    Feature,
+    JointRegion,
+    Link,
+    PlantLink,
+    ReachingRegion,
+    Robot,
+    Simulation,
+    Spec,
+    SuperellipseRegion,
+    TaskRegion,
+    TaskVariable,
+    Trajectory,
+    Weight,
+)
+
+__all__ = ["load_spec", "TRAJECTORY_SAMPLES", "MAX_FILE_BYTES"]
+
+#: Samples per trajectory period used to check that x_d(t) stays inside the task region.
+TRAJECTORY_SAMPLES = 2000
+#: Largest spec file accepted, in bytes.
+MAX_FILE_BYTES = 1_000_000
+#: Largest number of YAML nodes (after alias expansion) and deepest nesting accepted.
+MAX_NODES = 100_000
+MAX_NESTING = 50
+
+NAME_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
+PREFIX_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+MAX_NAME = 100
+MAX_PREFIX = 40
+# Relative slack of the weight-region containment checks of Eq. (47) (c = kappa_E a is allowed).
+_CONTAIN_RTOL = 1e-9
+
+_MAP_TAG = "tag:yaml.org,2002:map"
+_SEQ_TAG = "tag:yaml.org,2002:seq"
+_MERGE_TAG = "tag:yaml.org,2002:merge"
+
+
+# ----------------------------------------------------------------------------- YAML with lines
+class _LineLoader(yaml.SafeLoader):
+    """A SafeLoader that builds plain Python data and records the line of every key path.
+
+    Mapping keys must be strings and unique; only the standard ``map``/``seq`` tags and the
+    scalars of :class:`yaml.SafeLoader` are accepted. Aliases are expanded, with a cap on the
+    number of nodes and on the nesting depth.
+    """
+
+    def __init__(self, stream: str, file: str) -> None:
+        super().__init__(stream)
+        self.file = file
+        self.lines: dict[str, int] = {}
+        self.root_line = 1
+        self._nodes = 0
+
+    def _error(self, message: str, node: yaml.Node, path: str) -> SpecError:
+        return SpecError(message, file=self.file, line=node.start_mark.line + 1, key=path or None)
+
+    def build(self) -> Any:
+        """Compose the single document of the stream and return it as plain Python data."""
+        node = self.get_single_node()
+        if node is None:
+            return None
+        self.root_line = node.start_mark.line + 1
+        return self._build(node, "", 0)
+
+    def _build(self, node: yaml.Node, path: str, depth: int) -> Any:
+        self._nodes += 1
+        if self._nodes > MAX_NODES or depth > MAX_NESTING:
+            raise self._error(
+                f"the document is too large or too deeply nested (at most {MAX_NODES} nodes "
+                f"and {MAX_NESTING} levels, aliases expanded)",
+                node,
+                path,
+            )
+        if isinstance(node, yaml.MappingNode):
+            if node.tag != _MAP_TAG:
+                raise self._error(f"unsupported YAML tag '{node.tag}' on a mapping", node, path)
+            out: dict[str, Any] = {}
+            for key_node, value_node in node.value:
+                if not isinstance(key_node, yaml.ScalarNode):
+                    raise self._error(
+                        "expected a string key, found a "
+                        + ("list" if isinstance(key_node, yaml.SequenceNode) else "mapping"),
+                        key_node,
+                        path,
+                    )
+                if key_node.tag == _MERGE_TAG:
+                    raise self._error("YAML merge keys ('<<') are not supported", key_node, path)
+                key = self._scalar(key_node, path)
+                if not isinstance(key, str):
+                    raise self._error(
+                        f"expected a string key, found {_describe(key)}", key_node, path
+                    )
+                child = f"{path}.{key}" if path else key
+                line = key_node.start_mark.line + 1
+                if key in out:
+                    raise SpecError(
+                        f"duplicate key '{key}' (first given at line {self.lines[child]})",
+                        file=self.file,
+                        line=line,
+                        key=child,
+                    )
+                self.lines[child] = line
+                out[key] = self._build(value_node, child, depth + 1)
+            return out
+        if isinstance(node, yaml.SequenceNode):
+            if node.tag != _SEQ_TAG:
+                raise self._error(f"unsupported YAML tag '{node.tag}' on a list", node, path)
+            items: list[Any] = []
+            for i, item in enumerate(node.value):
+                child = f"{path}[{i}]"
+                self.lines[child] = item.start_mark.line + 1
+                items.append(self._build(item, child, depth + 1))
+            return items
+        return self._scalar(node, path)
+
+    def _scalar(self, node: yaml.Node, path: str) -> Any:
+        try:
+            return self.construct_object(node, deep=True)
+        except yaml.MarkedYAMLError as exc:
+            raise self._error(f"invalid YAML: {exc.problem}", node, path) from None
+        except (ValueError, TypeError, OverflowError) as exc:
+            raise self._error(
+                f"invalid YAML value '{getattr(node, 'value', '')}': {exc}", node, path
+            ) from None
+
+
+# ----------------------------------------------------------------------------- helpers
+def _fmt(value: float) -> str:
+    """Format a number for a message (at most 12 significant digits)."""
+    return f"{value:.12g}"
+
+
+def _describe(value: Any) -> str:
+    """Describe what was found, for messages ("a boolean (true)", "the string 'abc'", ...)."""
+    if value is None:
+        return "nothing (null)"
+    if isinstance(value, bool):
+        return f"a boolean ({'true' if value else 'false'})"
+    if isinstance(value, (int, float)):
+        text = _fmt(value) if isinstance(value, float) else str(value)
+        return "the number " + (text if len(text) <= 20 else text[:17] + "...")
+    if isinstance(value, str):
+        text = " ".join(value.split())
+        text = text if len(text) <= 60 else text[:57] + "..."
+        return f"the string '{text}'"
+    if isinstance(value, list):
+        n = len(value)
+        return "an empty list" if n == 0 else f"a list of {n} entr{'y' if n == 1 else 'ies'}"
+    if isinstance(value, dict):
+        return "a mapping"
+    if isinstance(value, (_dt.date, _dt.datetime)):
+        return f"a date ({value})"
+    if isinstance(value, bytes):
+        return "binary data"
+    return f"a value of type {type(value).__name__}"
+
+
+def _did_you_mean(word: str, options: Sequence[str]) -> str:
+    close = difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
+    return f"did you mean '{close[0]}'? " if close else ""
+
+
+def _child(path: str, key: str | int) -> str:
+    if isinstance(key, int):
+        return f"{path}[{key}]"
+    return f"{path}.{key}" if path else key
+
+
+def _condition(
+    name: str, gt: float | None, ge: float | None, lt: float | None, le: float | None
+) -> str:
+    lower = f"{_fmt(gt)} < " if gt is not None else (f"{_fmt(ge)} <= " if ge is not None else "")
+    upper = f" < {_fmt(lt)}" if lt is not None else (f" <= {_fmt(le)}" if le is not None else "")
+    if lower and upper:
+        return f"{lower}{name}{upper}"
+    if lower:  # write "k_r > 0" rather than "0 < k_r"
+        bound = gt if gt is not None else ge
+        op = ">" if gt is not None else ">="
+        return f"{name} {op} {_fmt(bound)}"  # type: ignore[arg-type]
+    if upper:
+        return f"{name}{upper}"
+    return ""
+
+
+class _Checker:
+    """Validation helpers that raise one located :class:`SpecError` per problem."""
+
+    def __init__(self, file: str, lines: dict[str, int], root_line: int) -> None:
+        self.file = file
+        self.lines = lines
+        self.root_line = root_line
+
+    # -- location -------------------------------------------------------------------------
+    def line(self, path: str) -> int:
+        """Line of ``path`` or of its nearest enclosing key (the document start for the root)."""
+        k = path
+        while k:
+            if k in self.lines:
+                return self.lines[k]
+            cut = max(k.rfind("."), k.rfind("["))
+            k = k[:cut] if cut > 0 else ""
+        return self.root_line
+
+    def error(self, path: str, message: str) -> SpecError:
+        return SpecError(message, file=self.file, line=self.line(path), key=path or None)
+
+    def expr_error(self, path: str, exc: ExpressionError, prefix: str = "") -> ExpressionError:
+        return ExpressionError(
+            prefix + exc.message, file=self.file, line=self.line(path), key=path or None
+        )
+
+    # -- structure ------------------------------------------------------------------------
+    def mapping(
+        self,
+        value: Any,
+        path: str,
+        required: Sequence[str],
+        optional: Sequence[str] = (),
+        what: str = "",
+    ) -> dict[str, Any]:
+        """Check that ``value`` is a mapping with all ``required`` keys and no unknown key."""
+        allowed = [*required, *optional]
+        if not isinstance(value, dict):
+            raise self.error(
+                path,
+                f"expected a mapping{what} with keys {', '.join(allowed)}, found "
+                f"{_describe(value)}",
+            )
+        for key in value:
+            if key not in allowed:
+                raise self.error(
+                    _child(path, key),
+                    f"unknown key '{key}' ({_did_you_mean(key, allowed)}allowed: "
+                    f"{', '.join(allowed)})",
+                )
+        for key in required:
+            if key not in value:
+                where = f" in '{path}'" if path else " at the top level"
+                raise self.error(
+                    _child(path, key),
+                    f"missing key '{key}'{where} (required: {', '.join(required)})",
+                )
+        return value
+
+    def list_(
+        self,
+        value: Any,
+        path: str,
+        *,
+        what: str,
+        length: int | None = None,
+        min_length: int = 0,
+        why: str = "",
+    ) -> list[Any]:
+        """Check that ``value`` is a list of ``length`` (or at least ``min_length``) entries."""
+        if length is not None:
+            want = f"a list of {length} {what}{why}"
+        elif min_length > 0:
+            want = f"a list of at least {min_length} {what}{why}"
+        else:
+            want = f"a list of {what}{why}"
+        if not isinstance(value, list):
+            raise self.error(path, f"expected {want}, found {_describe(value)}")
+        if (length is not None and len(value) != length) or len(value) < min_length:
+            raise self.error(path, f"expected {want}, found {_describe(value)}")
+        return value
+
+    # -- scalars --------------------------------------------------------------------------
+    def number(
+        self,
+        value: Any,
+        path: str,
+        name: str,
+        *,
+        gt: float | None = None,
+        ge: float | None = None,
+        lt: float | None = None,
+        le: float | None = None,
+    ) -> float:
+        """Return the finite number (or constant expression) ``value``, checking its bounds."""
+        cond = _condition(name, gt, ge, lt, le)
+        want = f"a number with {cond}" if cond else "a number"
+        if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+            raise self.error(path, f"expected {want}, found {_describe(value)}")
+        if isinstance(value, float) and not math.isfinite(value):
+            finite = f"a finite number with {cond}" if cond else "a finite number"
+            raise self.error(path, f"expected {finite}, found {_fmt(value)}")
+        try:
+            x = constant_value(value)
+        except ExpressionError as exc:
+            raise self.expr_error(
+                path, exc, f"expected {want} or a constant expression, found {_describe(value)}: "
+            ) from None
+        shown = _fmt(x) + (f" ('{value}')" if isinstance(value, str) else "")
+        if (
+            (gt is not None and not x > gt)
+            or (ge is not None and not x >= ge)
+            or (lt is not None and not x < lt)
+            or (le is not None and not x <= le)
+        ):
+            raise self.error(path, f"expected {want}, found {shown}")
+        return x
+
+    def integer(
+        self,
+        value: Any,
+        path: str,
+        name: str,
+        *,
+        even: bool = False,
+        ge: int | None = None,
+        le: int | None = None,
+    ) -> int:
+        """Return the integer ``value`` (integral floats accepted), checking parity and bounds."""
+        if ge is not None and le is not None:
+            cond = f"{ge} <= {name} <= {le}"
+        elif ge is not None:
+            cond = f"{name} >= {ge}"
+        elif le is not None:
+            cond = f"{name} <= {le}"
+        else:
+            cond = name
+        want = ("an even integer " if even else "an integer ") + cond
+        ok = isinstance(value, int) and not isinstance(value, bool)
+        if isinstance(value, float) and math.isfinite(value) and value.is_integer():
+            value, ok = int(value), True
+        if not ok:
+            found = _fmt(value) if isinstance(value, float) else _describe(value)
+            raise self.error(path, f"expected {want}, found {found}")
+        if (
+            (even and value % 2)
+            or (ge is not None and value < ge)
+            or (le is not None and value > le)
+        ):
+            raise self.error(path, f"expected {want}, found {value}")
+        return int(value)
+
+    def vector(
+        self,
+        value: Any,
+        path: str,
+        name: str,
+        *,
+        length: int | None = None,
+        min_length: int = 0,
+        why: str = "",
+        gt: float | None = None,
+        ge: float | None = None,
+    ) -> tuple[float, ...]:
+        """Return a list of numbers as a tuple of floats, checking its length and bounds."""
+        items = self.list_(
+            value, path, what="numbers", length=length, min_length=min_length, why=why
+        )
+        return tuple(
+            self.number(v, _child(path, i), f"{name}[{i}]", gt=gt, ge=ge)
+            for i, v in enumerate(items)
+        )
+
+    def choice(self, value: Any, path: str, options: Sequence[str]) -> str:
+        """Return ``value`` if it is one of the strings ``options``."""
+        listed = ", ".join(f"'{o}'" for o in options)
+        if not isinstance(value, str) or value not in options:
+            hint = _did_you_mean(value, options) if isinstance(value, str) else ""
+            raise self.error(
+                path,
+                f"expected one of {listed}, found {_describe(value)}"
+                + (f" ({hint.strip()})" if hint else ""),
+            )
+        return value
+
+    def string(self, value: Any, path: str, what: str = "a string") -> str:
+        if not isinstance(value, str):
+            raise self.error(path, f"expected {what}, found {_describe(value)}")
+        return value
+
+
+# ----------------------------------------------------------------------------- sections
+_TOP_REQUIRED = (
+    "name",
+    "robot",
+    "task",
+    "potential",
+    "regions",
+    "trajectory",
+    "controller",
+    "adaptation",
+    "simulation",
+)
+_TOP_OPTIONAL = ("description", "codegen")
+
+_REACHING_KEYS: dict[str, tuple[str, ...]] = {
+    "joint": ("kind", "joint", "center", "half_width", "k_r"),
+    "superellipse": ("kind", "center", "semi_axes", "order", "k_r"),
+    "box": ("kind", "center", "lower", "upper", "k_r"),
+    "expression": ("kind", "expression", "k_r"),
+}
+
+
+class _Builder:
+    """Builds the :class:`Spec` section by section from the plain YAML data."""
+
+    def __init__(self, data: Any, chk: _Checker) -> None:
+        self.data = data
+        self.c = chk
+        self.n = 0
+        self.dim_r = 0
+        self.dim_x = 0
+        self.why_r = ""
+        self.why_x = ""
+        self.r_kind = "joint"
+
+    # -- top level ------------------------------------------------------------------------
+    def build(self) -> dict[str, Any]:
+        c = self.c
+        top = c.mapping(self.data, "", _TOP_REQUIRED, _TOP_OPTIONAL, " of the spec sections")
+        name = c.string(top["name"], "name", "a name (a string)")
+        if len(name) > MAX_NAME or not NAME_RE.fullmatch(name):
+            raise c.error(
+                "name",
+                "expected a name of letters, digits, '_', '.' and '-' that does not start with "
+                f"'.' or '-' (at most {MAX_NAME} characters; it becomes a folder name), found "
+                f"{_describe(name)}",
+            )
+        description = top.get("description", "")
+        if description is None:
+            description = ""
+        description = c.string(description, "description").strip()
+
+        robot = self.robot(top["robot"])
+        r, x = self.task(top["task"])
+        N = c.integer(
+            c.mapping(top["potential"], "potential", ("order",))["order"],
+            "potential.order",
+            "order",
+            even=True,
+            ge=2,
+        )
+        reaching, desired = self.regions(top["regions"])
+        trajectory = self.trajectory(top["trajectory"], desired[2])
+        feature = Feature(
+            external=desired[0], internal=desired[1], task=desired[2], trajectory=trajectory
+        )
+        controller = self.controller(top["controller"])
+        adaptation = self.adaptation(top["adaptation"])
+        simulation = self.simulation(top["simulation"], robot)
+        codegen = self.codegen(top.get("codegen", {}), name)
+        return dict(
+            name=name,
+            description=description,
+            robot=robot,
+            r=r,
+            x=x,
+            reaching=reaching,
+            features=(feature,),
+            N=N,
+            controller=controller,
+            adaptation=adaptation,
+            simulation=simulation,
+            codegen=codegen,
+        )
+
+    # -- robot ----------------------------------------------------------------------------
+    def robot(self, value: Any) -> Robot:
+        c = self.c
+        m = c.mapping(value, "robot", ("kind", "links", "gravity"))
+        kind = c.choice(m["kind"], "robot.kind", ("planar",))
+        links_raw = c.list_(m["links"], "robot.links", what="link mappings", min_length=1)
+        links = []
+        for i, item in enumerate(links_raw):
+            p = f"robot.links[{i}]"
+            lm = c.mapping(item, p, ("length", "mass", "com", "inertia"), what=" (a link)")
+            links.append(
+                Link(
+                    length=c.number(lm["length"], f"{p}.length", "length", gt=0),
+                    mass=c.number(lm["mass"], f"{p}.mass", "mass", gt=0),
+                    com=self._pair(lm["com"], f"{p}.com", "com"),
+                    inertia=c.number(lm["inertia"], f"{p}.inertia", "inertia", gt=0),
+                )
+            )
+        gravity = self._pair(m["gravity"], "robot.gravity", "gravity")
+        self.n = len(links)
+        return Robot(kind=kind, links=tuple(links), gravity=gravity)  # type: ignore[arg-type]
+
+    def _pair(self, value: Any, path: str, name: str) -> tuple[float, float]:
+        v = self.c.vector(value, path, name, length=2, why=" (x and y in the plane)")
+        return (v[0], v[1])
+
+    # -- task variables -------------------------------------------------------------------
+    def task(self, value: Any) -> tuple[TaskVariable, TaskVariable]:
+        c = self.c
+        m = c.mapping(value, "task", ("r", "x"))
+        out = []
+        for sym in ("r", "x"):
+            p = f"task.{sym}"
+            tm = c.mapping(m[sym], p, ("kind",), ("tool",), f" (task variable {sym})")
+            kind = c.choice(tm["kind"], f"{p}.kind", ("joint", "cartesian"))
+            tool: tuple[float, float] = (0.0, 0.0)
+            if "tool" in tm:
+                if kind != "cartesian":
+                    raise c.error(
+                        f"{p}.tool",
+                        f"a tool offset is only used with kind 'cartesian', found kind '{kind}'",
+                    )
+                tool = self._pair(tm["tool"], f"{p}.tool", "tool")
+            out.append(TaskVariable(kind=kind, tool=tool))  # type: ignore[arg-type]
+        r, x = out
+        self.r_kind = r.kind
+        self.dim_r = self.n if r.kind == "joint" else 2
+        self.dim_x = self.n if x.kind == "joint" else 2
+        self.why_r = (
+            f" (one per component of r = q: {self.n} joints)"
+            if r.kind == "joint"
+            else " (one per component of r: kind 'cartesian' is a point in the plane)"
+        )
+        self.why_x = (
+            f" (one per component of x = q: {self.n} joints)"
+            if x.kind == "joint"
+            else " (one per component of x: kind 'cartesian' is a point in the plane)"
+        )
+        return r, x
+
+    # -- regions --------------------------------------------------------------------------
+    def regions(
+        self, value: Any
+    ) -> tuple[
+        tuple[ReachingRegion, ...], tuple[DesiredExternal, tuple[DesiredInternal, ...], TaskRegion]
+    ]:
+        c = self.c
+        m = c.mapping(value, "regions", ("reaching", "desired"))
+        rm = c.mapping(m["reaching"], "regions.reaching", ("external",), ("internal",))
+        reaching: list[ReachingRegion] = []
+        for side in ("external", "internal"):
+            p = f"regions.reaching.{side}"
+            items = c.list_(rm.get(side, []), p, what=f"{side} regions in r")
+            for i, item in enumerate(items):
+                reaching.append(self.reaching_region(item, f"{p}[{i}]", side))
+
+        dm = c.mapping(m["desired"], "regions.desired", ("external", "task"), ("internal",))
+        ext_items = c.list_(
+            dm["external"],
+            "regions.desired.external",
+            what="external x-region",
+            length=1,
+            why=" (one per feature point; exactly one feature point is supported)",
+        )
+        external = self.desired_external(ext_items[0], "regions.desired.external[0]")
+        int_items = c.list_(
+            dm.get("internal", []), "regions.desired.internal", what="internal x-regions"
+        )
+        internal = tuple(
+            self.desired_internal(item, f"regions.desired.internal[{j}]")
+            for j, item in enumerate(int_items)
+        )
+        task = self.task_region(dm["task"], "regions.desired.task")
+        return tuple(reaching), (external, internal, task)
+
+    def reaching_region(self, value: Any, p: str, side: str) -> ReachingRegion:
+        c = self.c
+        if not isinstance(value, dict):
+            raise c.error(p, f"expected a mapping (a region in r), found {_describe(value)}")
+        if "kind" not in value:
+            raise c.error(
+                f"{p}.kind",
+                f"missing key 'kind' in '{p}' (one of {', '.join(_REACHING_KEYS)})",
+            )
+        kind = c.choice(value["kind"], f"{p}.kind", tuple(_REACHING_KEYS))
+        m = c.mapping(value, p, _REACHING_KEYS[kind], what=f" (a {kind} region)")
+        if kind == "box" and side != "external":
+            raise c.error(
+                f"{p}.kind",
+                "a box region (Eq. 15) can only be external; found it in the internal list",
+            )
+        k_r = c.number(m["k_r"], f"{p}.k_r", "k_r", gt=0)
+        s: Any = side
+        if kind == "joint":
+            if self.r_kind != "joint":
+                raise c.error(
+                    f"{p}.kind",
+                    "a joint region needs task.r.kind 'joint' (r = q), found task.r.kind "
+                    f"'{self.r_kind}'",
+                )
+            return JointRegion(
+                side=s,
+                k_r=k_r,
+                joint=c.integer(m["joint"], f"{p}.joint", "joint", ge=1, le=self.n),
+                center=c.number(m["center"], f"{p}.center", "center"),
+                half_width=c.number(m["half_width"], f"{p}.half_width", "half_width", gt=0),
+            )
+        if kind == "superellipse":
+            return SuperellipseRegion(
+                side=s,
+                k_r=k_r,
+                center=c.vector(
+                    m["center"], f"{p}.center", "center", length=self.dim_r, why=self.why_r
+                ),
+                semi_axes=c.vector(
+                    m["semi_axes"],
+                    f"{p}.semi_axes",
+                    "semi_axes",
+                    length=self.dim_r,
+                    why=self.why_r,
+                    gt=0,
+                ),
+                order=c.integer(m["order"], f"{p}.order", "order", even=True, ge=2),
+            )
+        if kind == "box":
+            center = c.vector(
+                m["center"], f"{p}.center", "center", length=self.dim_r, why=self.why_r
+            )
+            lower = c.vector(m["lower"], f"{p}.lower", "lower", length=self.dim_r, why=self.why_r)
+            upper = c.vector(m["upper"], f"{p}.upper", "upper", length=self.dim_r, why=self.why_r)
+            for k in range(self.dim_r):
+                if not lower[k] < center[k]:
+                    raise c.error(
+                        f"{p}.lower[{k}]",
+                        f"expected lower[{k}] < center[{k}] = {_fmt(center[k])}, found "
+                        f"{_fmt(lower[k])}",
+                    )
+                if not center[k] < upper[k]:
+                    raise c.error(
+                        f"{p}.upper[{k}]",
+                        f"expected upper[{k}] > center[{k}] = {_fmt(center[k])}, found "
+                        f"{_fmt(upper[k])}",
+                    )
+            return BoxRegion(side="external", k_r=k_r, center=center, lower=lower, upper=upper)
+        # expression
+        allowed = [f"r{k + 1}" for k in range(self.dim_r)]
+        if self.r_kind == "joint":
+            allowed += [f"q{k + 1}" for k in range(self.n)]
+        text = m["expression"]
+        if isinstance(text, bool) or not isinstance(text, (str, int, float)):
+            raise c.error(
+                f"{p}.expression",
+                f"expected an expression of {', '.join(allowed)} (a string), found "
+                f"{_describe(text)}",
+            )
+        try:
+            expr = parse_expression(str(text), allowed)
+        except ExpressionError as exc:
+            raise c.expr_error(f"{p}.expression", exc) from None
+        return ExpressionRegion(side=s, k_r=k_r, expression=expr.text)
+
+    def _weight(self, value: Any, p: str, name: str) -> Weight:
+        c = self.c
+        m = c.mapping(value, p, ("semi_axes", "kappa"), what=" (a weight-factor region)")
+        return Weight(
+            semi_axes=c.vector(
+                m["semi_axes"], f"{p}.semi_axes", name, length=self.dim_x, why=self.why_x, gt=0
+            ),
+            kappa=c.number(m["kappa"], f"{p}.kappa", "kappa", gt=0, lt=1),
+        )
+
+    def desired_external(self, value: Any, p: str) -> DesiredExternal:
+        c = self.c
+        m = c.mapping(
+            value,
+            p,
+            ("center", "semi_axes", "order", "kappa", "k_x", "weight"),
+            what=" (an external x-region)",
+        )
+        center = c.vector(m["center"], f"{p}.center", "center", length=self.dim_x, why=self.why_x)
+        a = c.vector(
+            m["semi_axes"], f"{p}.semi_axes", "semi_axes", length=self.dim_x, why=self.why_x, gt=0
+        )
+        order = c.integer(m["order"], f"{p}.order", "order", even=True, ge=2)
+        kappa = c.number(m["kappa"], f"{p}.kappa", "kappa", gt=0, lt=1)
+        k_x = c.number(m["k_x"], f"{p}.k_x", "k_x", gt=0)
+        weight = self._weight(m["weight"], f"{p}.weight", "semi_axes")
+        for k in range(self.dim_x):  # Eq. (47) / App. A: weight region inside reference region
+            bound = kappa * a[k]
+            if weight.semi_axes[k] > bound * (1 + _CONTAIN_RTOL):
+                raise c.error(
+                    f"{p}.weight.semi_axes[{k}]",
+                    f"expected semi_axes[{k}] <= kappa * a[{k}] = {_fmt(bound)} (the weight "
+                    "region must lie inside the reference region for Eq. 47), found "
+                    f"{_fmt(weight.semi_axes[k])}",
+                )
+        return DesiredExternal(
+            center=center, semi_axes=a, order=order, kappa=kappa, k_x=k_x, weight=weight
+        )
+
+    def desired_internal(self, value: Any, p: str) -> DesiredInternal:
+        c = self.c
+        m = c.mapping(
+            value,
+            p,
+            ("center", "semi_axes", "order", "kappa", "k_x", "k_c", "weight"),
+            what=" (an internal x-region)",
+        )
+        center = c.vector(m["center"], f"{p}.center", "center", length=self.dim_x, why=self.why_x)
+        b = c.vector(
+            m["semi_axes"], f"{p}.semi_axes", "semi_axes", length=self.dim_x, why=self.why_x, gt=0
+        )
+        order = c.integer(m["order"], f"{p}.order", "order", even=True, ge=2)
+        kappa = c.number(m["kappa"], f"{p}.kappa", "kappa", gt=1)
+        k_x = c.number(m["k_x"], f"{p}.k_x", "k_x", gt=0)
+        k_c = c.number(m["k_c"], f"{p}.k_c", "k_c", ge=0)
+        weight = self._weight(m["weight"], f"{p}.weight", "semi_axes")
+        for k in range(self.dim_x):  # Eq. (47): kappa_w d >= kappa_I b
+            need = kappa * b[k]
+            have = weight.kappa * weight.semi_axes[k]
+            if have < need * (1 - _CONTAIN_RTOL):
+                raise c.error(
+                    f"{p}.weight.semi_axes[{k}]",
+                    f"expected weight kappa * semi_axes[{k}] >= kappa * b[{k}] = {_fmt(need)} "
+                    "(the reference region must lie inside the weight region's w = 0 part for "
+                    f"Eq. 47), found {_fmt(weight.kappa)} * {_fmt(weight.semi_axes[k])} = "
+                    f"{_fmt(have)}",
+                )
+        return DesiredInternal(
+            center=center, semi_axes=b, order=order, kappa=kappa, k_x=k_x, k_c=k_c, weight=weight
+        )
+
+    def task_region(self, value: Any, p: str) -> TaskRegion:
+        c = self.c
+        m = c.mapping(value, p, ("lower", "upper", "k_T"), what=" (the task-oriented region)")
+        lower = c.vector(m["lower"], f"{p}.lower", "lower", length=self.dim_x, why=self.why_x)
+        upper = c.vector(m["upper"], f"{p}.upper", "upper", length=self.dim_x, why=self.why_x)
+        for k in range(self.dim_x):
+            if not lower[k] < upper[k]:
+                raise c.error(
+                    f"{p}.lower[{k}]",
+                    f"expected lower[{k}] < upper[{k}] = {_fmt(upper[k])} (a non-degenerate "
+                    f"task region), found {_fmt(lower[k])}",
+                )
+        k_T = c.number(m["k_T"], f"{p}.k_T", "k_T", gt=0)
+        return TaskRegion(lower=lower, upper=upper, k_T=k_T)
+
+    # -- trajectory -----------------------------------------------------------------------
+    def trajectory(self, value: Any, task: TaskRegion) -> Trajectory:
+        c = self.c
+        m = c.mapping(value, "trajectory", ("constant", "varying", "period"))
+        constant = c.vector(
+            m["constant"], "trajectory.constant", "constant", length=self.dim_x, why=self.why_x
+        )
+        items = c.list_(
+            m["varying"],
+            "trajectory.varying",
+            what="expressions of t",
+            length=self.dim_x,
+            why=self.why_x,
+        )
+        exprs = []
+        for k, item in enumerate(items):
+            p = f"trajectory.varying[{k}]"
+            if isinstance(item, bool) or not isinstance(item, (str, int, float)):
+                raise c.error(p, f"expected an expression of t (a string), found {_describe(item)}")
+            if isinstance(item, float) and not math.isfinite(item):
+                raise c.error(p, f"expected a finite number or an expression of t, found {item}")
+            try:
+                exprs.append(parse_expression(str(item), ("t",)))
+            except ExpressionError as exc:
+                raise c.expr_error(p, exc) from None
+        period = c.number(m["period"], "trajectory.period", "period", gt=0)
+
+        # x_d = x_c + w x_v(t) with 0 <= w <= 1 (Eq. 49): both x_c and x_c + x_v(t) must lie
+        # strictly inside the task region (then the whole segment does).
+        lo, hi = task.lower, task.upper
+        for k in range(self.dim_x):
+            if not lo[k] < constant[k] < hi[k]:
+                raise c.error(
+                    f"trajectory.constant[{k}]",
+                    f"expected lower[{k}] = {_fmt(lo[k])} < constant[{k}] < upper[{k}] = "
+                    f"{_fmt(hi[k])} (x_d = x_c where w = 0 must lie inside the task region "
+                    f"regions.desired.task), found {_fmt(constant[k])}",
+                )
+        for k, expr in enumerate(exprs):
+            p = f"trajectory.varying[{k}]"
+            for j in range(TRAJECTORY_SAMPLES):
+                t = period * j / TRAJECTORY_SAMPLES
+                try:
+                    v = expr.evaluate({"t": t})
+                except ExpressionError as exc:
+                    raise c.expr_error(p, exc) from None
+                xd = constant[k] + v
+                if not math.isfinite(v):
+                    raise c.error(p, f"expected a finite value, found {_fmt(v)} at t = {t:.6g} s")
+                if not lo[k] < xd < hi[k]:
+                    raise c.error(
+                        p,
+                        f"the desired trajectory leaves the task region: x_d[{k}](t) = "
+                        f"{_fmt(constant[k])} + ({expr.text}) = {_fmt(xd)} at t = {t:.6g} s is "
+                        f"not strictly between lower[{k}] = {_fmt(lo[k])} and upper[{k}] = "
+                        f"{_fmt(hi[k])} (regions.desired.task)",
+                    )
+        return Trajectory(constant=constant, varying=tuple(e.text for e in exprs), period=period)
+
+    # -- controller, adaptation, simulation, codegen --------------------------------------
+    def controller(self, value: Any) -> Controller:
+        c = self.c
+        m = c.mapping(value, "controller", ("k_p", "alpha_x", "alpha_r", "K_s"))
+        return Controller(
+            k_p=c.number(m["k_p"], "controller.k_p", "k_p", gt=0),
+            alpha_x=c.number(m["alpha_x"], "controller.alpha_x", "alpha_x", gt=0),
+            alpha_r=c.number(m["alpha_r"], "controller.alpha_r", "alpha_r", gt=0),
+            K_s=c.vector(
+                m["K_s"],
+                "controller.K_s",
+                "K_s",
+                length=self.n,
+                why=f" (the diagonal of K_s, one per joint: {self.n} joints)",
+                gt=0,
+            ),
+        )
+
+    def adaptation(self, value: Any) -> Adaptation:
+        c = self.c
+        m = c.mapping(value, "adaptation", ("L_d",), ("theta0",))
+        L_d = c.vector(
+            m["L_d"],
+            "adaptation.L_d",
+            "L_d",
+            min_length=1,
+            why=" (the diagonal of L_d, or one value for all)",
+            gt=0,
+        )
+        raw = m.get("theta0", "nominal")
+        theta0: tuple[float, ...] | None
+        if isinstance(raw, list):
+            theta0 = c.vector(raw, "adaptation.theta0", "theta0", min_length=1)
+        elif raw == "nominal":
+            theta0 = None
+        else:
+            hint = _did_you_mean(raw, ["nominal"]) if isinstance(raw, str) else ""
+            raise c.error(
+                "adaptation.theta0",
+                f"expected 'nominal' or a list of numbers, found {_describe(raw)}"
+                + (f" ({hint.strip()})" if hint else ""),
+            )
+        return Adaptation(L_d=L_d, theta0=theta0)
+
+    def simulation(self, value: Any, robot: Robot) -> Simulation:
+        c = self.c
+        m = c.mapping(
+            value,
+            "simulation",
+            ("q0", "duration", "rate_hz"),
+            ("plant", "qd0", "rtol", "atol", "mode", "backend"),
+        )
+        n = self.n
+        why = f" (one per joint: {n} joints)"
+        if "plant" in m:
+            items = c.list_(m["plant"], "simulation.plant", what="plant links", length=n, why=why)
+            plant = []
+            for i, item in enumerate(items):
+                p = f"simulation.plant[{i}]"
+                pm = c.mapping(item, p, ("mass", "com", "inertia"), what=" (a plant link)")
+                plant.append(
+                    PlantLink(
+                        mass=c.number(pm["mass"], f"{p}.mass", "mass", gt=0),
+                        com=self._pair(pm["com"], f"{p}.com", "com"),
+                        inertia=c.number(pm["inertia"], f"{p}.inertia", "inertia", gt=0),
+                    )
+                )
+        else:
+            plant = [PlantLink(mass=k.mass, com=k.com, inertia=k.inertia) for k in robot.links]
+        q0 = c.vector(m["q0"], "simulation.q0", "q0", length=n, why=why)
+        qd0 = (
+            c.vector(m["qd0"], "simulation.qd0", "qd0", length=n, why=why)
+            if "qd0" in m
+            else (0.0,) * n
+        )
+        mode: Any = c.choice(m.get("mode", "sampled"), "simulation.mode", ("continuous", "sampled"))
+        backend: Any = c.choice(
+            m.get("backend", "c"), "simulation.backend", ("symbolic", "python", "c")
+        )
+        return Simulation(
+            plant=tuple(plant),
+            q0=q0,
+            qd0=qd0,
+            duration=c.number(m["duration"], "simulation.duration", "duration", gt=0),
+            rate_hz=c.number(m["rate_hz"], "simulation.rate_hz", "rate_hz", gt=0),
+            rtol=c.number(m.get("rtol", 1e-9), "simulation.rtol", "rtol", gt=0),
+            atol=c.number(m.get("atol", 1e-11), "simulation.atol", "atol", gt=0),
+            mode=mode,
+            backend=backend,
+        )
+
+    def codegen(self, value: Any, name: str) -> Codegen:
+        c = self.c
+        m = c.mapping(value, "codegen", (), ("prefix", "real"))
+        if "prefix" in m:
+            prefix = c.string(m["prefix"], "codegen.prefix", "a C identifier")
+            path = "codegen.prefix"
+        else:
+            prefix = "regfb_" + re.sub(r"[^A-Za-z0-9_]", "_", name)
+            path = "name"
+        if len(prefix) > MAX_PREFIX or not PREFIX_RE.fullmatch(prefix):
+            origin = (
+                ""
+                if path == "codegen.prefix"
+                else " (the default prefix derived from name; set codegen.prefix)"
+            )
+            raise c.error(
+                path,
+                "expected a C identifier (letters, digits and '_', not starting with a digit, "
+                f"at most {MAX_PREFIX} characters) as codegen.prefix, found "
+                f"{_describe(prefix)}{origin}",
+            )
+        real: Any = c.choice(m.get("real", "double"), "codegen.real", ("double",))
+        return Codegen(prefix=prefix, real=real)
+
+
+# ----------------------------------------------------------------------------- entry point
+def _line_of_offset(text: str | bytes, offset: int) -> int:
+    newline: Any = b"\n" if isinstance(text, bytes) else "\n"
+    return text[:offset].count(newline) + 1
+
+
+def load_spec(path: str | os.PathLike[str]) -> Spec:
+    """Read, validate and return the spec in ``path``.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The YAML file. ``Spec.file`` is this path as given.
+
+    Returns
+    -------
+    Spec
+        The validated, frozen spec; ``Spec.lines`` maps key paths to 1-based lines and
+        ``Spec.sha256`` is the SHA-256 of the file's bytes.
+
+    Raises
+    ------
+    SpecError
+        For the first problem found: an unreadable file, invalid YAML, a missing, unknown or
+        duplicate key, a wrong type, a non-finite number, a list of the wrong length, a bad
+        expression (:class:`~regfb_codegen.errors.ExpressionError`) or a violated constraint.
+        The error carries ``file``, ``line`` and ``key``.
+    """
+    file = os.fspath(path)
+    try:
+        with open(file, "rb") as fh:
+            raw = fh.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise SpecError(f"cannot read the spec file: {exc.strerror or exc}", file=file) from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise SpecError(f"the spec file is larger than {MAX_FILE_BYTES} bytes", file=file)
+    sha256 = hashlib.sha256(raw).hexdigest()
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise SpecError(
+            f"expected UTF-8 text, found the byte 0x{raw[exc.start]:02x}",
+            file=file,
+            line=_line_of_offset(raw, exc.start),
+        ) from None
+
+    loader: _LineLoader | None = None
+    try:
+        loader = _LineLoader(text, file)
+        data = loader.build()
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        detail = exc.problem or exc.context or "syntax error"
+        context = f" ({exc.context})" if exc.context and exc.problem else ""
+        raise SpecError(
+            f"invalid YAML: {detail}{context}",
+            file=file,
+            line=mark.line + 1 if mark is not None else None,
+        ) from None
+    except yaml.reader.ReaderError as exc:
+        raise SpecError(
+            f"invalid YAML: {exc.reason} (character 0x{exc.character:x})"
+            if isinstance(exc.character, int)
+            else f"invalid YAML: {exc.reason}",
+            file=file,
+            line=_line_of_offset(text, exc.position),
+        ) from None
+    except yaml.YAMLError as exc:
+        raise SpecError(f"invalid YAML: {exc}", file=file) from None
+    finally:
+        if loader is not None:
+            loader.dispose()
+
+    chk = _Checker(file, loader.lines, loader.root_line)
+    if data is None:
+        raise SpecError(
+            "expected a mapping of the spec sections, found an empty document", file=file, line=1
+        )
+    fields = _Builder(data, chk).build()
+    return Spec(**fields, file=file, sha256=sha256, lines=dict(loader.lines))

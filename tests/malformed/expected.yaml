@@ -1,0 +1,222 @@
+# Index of the malformed-spec corpus: file -> expected SpecError key path, 1-based line
+# and a substring of the message. `marker` names a file an injection would create.
+# Each file is a small mutation of specs/paper_5_1_singularity.yaml (comments removed).
+Ks_entry_zero.yaml:
+  key: controller.K_s[1]
+  line: 65
+  message: K_s[1] > 0, found 0
+Ks_wrong_length.yaml:
+  key: controller.K_s
+  line: 65
+  message: 'expected a list of 2 numbers (the diagonal of K_s, one per joint: 2 joints), found a list of 3 entries'
+box_internal.yaml:
+  key: regions.reaching.internal[0].kind
+  line: 30
+  message: can only be external
+center_not_list.yaml:
+  key: regions.desired.internal[0].center
+  line: 44
+  message: expected a list of 2 numbers (one per component of x
+desired_two_features.yaml:
+  key: regions.desired.external
+  line: 36
+  message: exactly one feature point
+duplicate_key.yaml:
+  key: controller.k_p
+  line: 63
+  message: duplicate key 'k_p' (first given at line
+duration_inf.yaml:
+  key: simulation.duration
+  line: 77
+  message: found inf
+expression_attribute.yaml:
+  key: trajectory.varying[1]
+  line: 58
+  message: attribute access '.real'
+expression_region_unknown_symbol.yaml:
+  key: regions.reaching.external[1].expression
+  line: 30
+  message: 'unknown name ''x1'' (allowed: r1, r2, q1, q2, pi, e,'
+expression_syntax_error.yaml:
+  key: trajectory.varying[0]
+  line: 58
+  message: syntax error
+expression_too_deep.yaml:
+  key: regions.reaching.external[0].half_width
+  line: 27
+  message: nested too deeply
+expression_too_long.yaml:
+  key: trajectory.varying[0]
+  line: 58
+  message: 'is too long: 2410 characters (at most 2000)'
+expression_unknown_function.yaml:
+  key: trajectory.varying[1]
+  line: 58
+  message: unknown name 'sinc'
+expression_wrong_arity.yaml:
+  key: trajectory.varying[0]
+  line: 58
+  message: function 'atan2' takes 2 arguments, found 1
+gain_boolean.yaml:
+  key: controller.alpha_x
+  line: 63
+  message: expected a number with alpha_x > 0, found a boolean (true)
+gain_nan.yaml:
+  key: regions.desired.external[0].k_x
+  line: 41
+  message: expected a finite number with k_x > 0, found nan
+gain_negative.yaml:
+  key: regions.desired.task.k_T
+  line: 54
+  message: expected a number with k_T > 0, found -0.3
+gain_string.yaml:
+  key: controller.k_p
+  line: 62
+  message: unknown name 'fast'
+inject_class_bases.yaml:
+  key: regions.reaching.internal[0].half_width
+  line: 33
+  message: tuple '()' is not allowed
+inject_import.yaml:
+  key: trajectory.varying[0]
+  line: 58
+  marker: /tmp/regfb_pwned_import
+  message: 'unknown name ''__import__'' (allowed: t, pi, e, sin, cos,'
+inject_lambda.yaml:
+  key: trajectory.varying[0]
+  line: 58
+  marker: /tmp/regfb_pwned_lambda
+  message: 'lambda ''lambda: __import__'
+inject_yaml_python_tag.yaml:
+  key: simulation.duration
+  line: 77
+  marker: /tmp/regfb_pwned_yaml
+  message: unsupported YAML tag 'tag:yaml.org,2002:python/object/apply:os.system'
+joint_index_out_of_range.yaml:
+  key: regions.reaching.external[0].joint
+  line: 25
+  message: expected an integer 1 <= joint <= 2, found 3
+kappa_external_expression.yaml:
+  key: regions.desired.external[0].kappa
+  line: 40
+  message: 0 < kappa < 1, found 1.25663706144 ('2*pi/5')
+kappa_external_too_big.yaml:
+  key: regions.desired.external[0].kappa
+  line: 40
+  message: expected a number with 0 < kappa < 1, found 1.2
+kappa_internal_too_small.yaml:
+  key: regions.desired.internal[0].kappa
+  line: 47
+  message: expected a number with kappa > 1, found 0.9
+link_mass_negative.yaml:
+  key: robot.links[0].mass
+  line: 11
+  message: mass > 0, found -1.6
+links_empty.yaml:
+  key: robot.links
+  line: 10
+  message: at least 1 link
+missing_key_kappa.yaml:
+  key: regions.desired.external[0].kappa
+  line: 37
+  message: missing key 'kappa'
+missing_section.yaml:
+  key: potential
+  line: 2
+  message: missing key 'potential' at the top level
+mode_invalid.yaml:
+  key: simulation.mode
+  line: 79
+  message: expected one of 'continuous', 'sampled', found the string 'discrete'
+name_path.yaml:
+  key: name
+  line: 2
+  message: it becomes a folder name
+period_zero.yaml:
+  key: trajectory.period
+  line: 59
+  message: expected a number with period > 0, found 0 ('0*pi')
+plant_wrong_length.yaml:
+  key: simulation.plant
+  line: 72
+  message: expected a list of 2 plant links
+potential_order_not_integer.yaml:
+  key: potential.order
+  line: 19
+  message: expected an even integer order >= 2, found 4.5
+potential_order_odd.yaml:
+  key: potential.order
+  line: 19
+  message: expected an even integer order >= 2, found 3
+prefix_invalid.yaml:
+  key: codegen.prefix
+  line: 85
+  message: expected a C identifier
+q0_wrong_length.yaml:
+  key: simulation.q0
+  line: 75
+  message: 'expected a list of 2 numbers (one per joint: 2 joints), found a list of 1 entry'
+region_kind_typo.yaml:
+  key: regions.reaching.external[0].kind
+  line: 24
+  message: did you mean 'joint'
+region_order_odd.yaml:
+  key: regions.desired.internal[0].order
+  line: 46
+  message: even integer order >= 2, found 3
+semi_axes_wrong_length.yaml:
+  key: regions.desired.external[0].semi_axes
+  line: 38
+  message: expected a list of 2 numbers
+task_region_degenerate.yaml:
+  key: regions.desired.task.lower[0]
+  line: 52
+  message: expected lower[0] < upper[0] = 0.51
+theta0_typo.yaml:
+  key: adaptation.theta0
+  line: 69
+  message: did you mean 'nominal'
+tool_on_joint_variable.yaml:
+  key: task.r.tool
+  line: 15
+  message: only used with kind 'cartesian'
+top_level_list.yaml:
+  key: null
+  line: 2
+  message: expected a mapping of the spec sections
+trajectory_leaves_task.yaml:
+  key: trajectory.varying[0]
+  line: 58
+  message: the desired trajectory leaves the task region
+trajectory_uses_q.yaml:
+  key: trajectory.varying[0]
+  line: 58
+  message: 'unknown name ''q1'' (allowed: t, pi, e, sin, cos,'
+unknown_key_flow_mapping.yaml:
+  key: robot.links[0].mas
+  line: 11
+  message: unknown key 'mas'
+unknown_key_typo.yaml:
+  key: regions.desired.external[0].kapa
+  line: 40
+  message: did you mean 'kappa'
+unknown_section_typo.yaml:
+  key: controler
+  line: 61
+  message: did you mean 'controller'
+weight_kappa_one.yaml:
+  key: regions.desired.external[0].weight.kappa
+  line: 42
+  message: 0 < kappa < 1, found 1
+weight_outside_reference.yaml:
+  key: regions.desired.external[0].weight.semi_axes[0]
+  line: 42
+  message: kappa * a[0]
+yaml_syntax_error.yaml:
+  key: null
+  line: 62
+  message: invalid YAML
+yaml_unclosed_bracket.yaml:
+  key: null
+  line: 76
+  message: invalid YAML

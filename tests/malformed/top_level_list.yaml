@@ -1,0 +1,3 @@
+# malformed: the document is a list
+- name: paper_5_1_singularity
+- robot: {kind: planar}
