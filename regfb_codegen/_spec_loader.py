@@ -47,6 +47,17 @@ from .spec import (
     Weight,
 )
 
+#: Metrics of :func:`regfb_codegen.simulation.simulate` that ``simulation.checks`` may bound
+#: from above (``regfb simulate`` exits 1 when one is exceeded).
+CHECK_KEYS = (
+    "tracking_error_final",
+    "tracking_error_max_last_period",
+    "lyapunov_max_increase",
+    "vdot_max",
+    "torque_max_jump",
+    "time_left_r_region",
+)
+
 __all__ = ["load_spec", "TRAJECTORY_SAMPLES", "MAX_FILE_BYTES"]
 
 #: Samples per trajectory period used to check that x_d(t) stays inside the task region.
@@ -863,13 +874,13 @@ class _Builder:
             )
         return Adaptation(L_d=L_d, theta0=theta0)
 
-    def simulation(self, value: Any, robot: Robot) -> Simulation:
+    def simulation(self, value: Any, robot: Robot) -> Simulation:  # noqa: C901
         c = self.c
         m = c.mapping(
             value,
             "simulation",
             ("q0", "duration", "rate_hz"),
-            ("plant", "qd0", "rtol", "atol", "mode", "backend"),
+            ("plant", "qd0", "rtol", "atol", "mode", "backend", "checks"),
         )
         n = self.n
         why = f" (one per joint: {n} joints)"
@@ -898,7 +909,14 @@ class _Builder:
         backend: Any = c.choice(
             m.get("backend", "c"), "simulation.backend", ("symbolic", "python", "c")
         )
+        checks: list[tuple[str, float]] = []
+        if "checks" in m:
+            cm = c.mapping(m["checks"], "simulation.checks", (), CHECK_KEYS)
+            for key in CHECK_KEYS:
+                if key in cm:
+                    checks.append((key, c.number(cm[key], f"simulation.checks.{key}", key)))
         return Simulation(
+            checks=tuple(checks),
             plant=tuple(plant),
             q0=q0,
             qd0=qd0,

@@ -243,6 +243,8 @@ class Simulation:
     atol: float = 1e-11
     mode: Literal["continuous", "sampled"] = "sampled"
     backend: Literal["symbolic", "python", "c"] = "c"
+    #: upper bounds on simulation metrics, e.g. (("tracking_error_max_last_period", 1e-3),)
+    checks: tuple[tuple[str, float], ...] = ()
 
 
 @dataclass(frozen=True)
