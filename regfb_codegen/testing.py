@@ -10,7 +10,7 @@
 
 Error metric (used everywhere in regfb): for an output entry ``a`` compared with a reference
 ``b``, ``|a - b| / max(|b|, floor)``, where ``floor`` is ``1e-6`` times the largest ``|b|`` of that
-output over all samples (and at least ``1e-300``). It is a relative error that does not blow up
+output (all its entries over all samples; at least ``1e-300``). It is a relative error that does not blow up
 for entries that are exactly or nearly zero.
 """
 
@@ -74,11 +74,13 @@ class Comparison:
 
 
 def relative_error(a: np.ndarray, b: np.ndarray, floor_rel: float = 1e-6) -> np.ndarray:
-    """Per-entry error ``|a-b| / max(|b|, floor_rel * max|b|)``; arrays are (samples, entries)."""
+    """Per-entry error ``|a-b| / max(|b|, floor_rel * max|b|)``, the maximum taken over the whole
+    array ``b`` (all samples and entries of one output)."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
-    scale = np.max(np.abs(b), axis=0, keepdims=True) if b.size else np.ones((1,))
-    floor = np.maximum(floor_rel * scale, 1e-300)
+    finite = np.abs(b[np.isfinite(b)])
+    scale = float(finite.max()) if finite.size else 1.0
+    floor = max(floor_rel * scale, 1e-300)
     return np.abs(a - b) / np.maximum(np.abs(b), floor)
 
 
@@ -214,18 +216,31 @@ def compare_with_symbolic(
 
 
 def central_difference(
-    f: Callable[[np.ndarray], Any], x0: Sequence[float], h: float = 1e-6
+    f: Callable[[np.ndarray], Any], x0: Sequence[float], h: float = 1e-6, order: int = 2
 ) -> np.ndarray:
-    """Central finite-difference Jacobian of ``f`` at ``x0`` (step ``h * max(1, |x_i|)``)."""
+    """Central finite-difference Jacobian of ``f`` at ``x0`` (step ``h * max(1, |x_i|)``).
+
+    ``order=2``: ``(f(x+h) - f(x-h)) / 2h``; ``order=4``: the five-point stencil
+    ``(8 [f(x+h) - f(x-h)] - [f(x+2h) - f(x-2h)]) / 12h`` (truncation error O(h^4)).
+    """
+    if order not in (2, 4):
+        raise ValueError(f"order must be 2 or 4, found {order}")
     x0 = np.asarray(x0, dtype=float)
+
+    def at(i: int, step: float) -> np.ndarray:
+        x = x0.copy()
+        x[i] += step
+        return np.ravel(np.asarray(f(x), dtype=float))
+
     f0 = np.ravel(np.asarray(f(x0), dtype=float))
     jac = np.zeros((f0.size, x0.size))
     for i in range(x0.size):
         hi = h * max(1.0, abs(x0[i]))
-        xp, xm = x0.copy(), x0.copy()
-        xp[i] += hi
-        xm[i] -= hi
-        jac[:, i] = (np.ravel(np.asarray(f(xp), float)) - np.ravel(np.asarray(f(xm), float))) / (2 * hi)
+        if order == 2:
+            jac[:, i] = (at(i, hi) - at(i, -hi)) / (2 * hi)
+        else:
+            # differences first, so that unchanged entries give exactly zero
+            jac[:, i] = (8 * (at(i, hi) - at(i, -hi)) - (at(i, 2 * hi) - at(i, -2 * hi))) / (12 * hi)
     return jac
 
 

@@ -8,12 +8,14 @@ Checks (each with its measured worst error, see :mod:`regfb_codegen.testing` for
 - every output of ``controller`` and ``diagnostics`` is finite at the singular configurations;
 - ``J_x``, ``J_r`` (Eqs. 3-4), ``de_x`` (41), ``de_r`` (33), ``dw/dx`` (A.1) and ``qdd_r``
   (the time derivative of Eq. 53 along the motion) against central finite differences
-  (tolerance ``1e-5``: step 1e-6 gives truncation ~1e-12 and round-off ~1e-10 relative, the rest
-  is the margin for potentials with powers up to N^2 = 16).
+  (tolerance ``1e-5``: the five-point stencil with step 1e-5 has truncation O(h^4) and round-off
+  ~1e-11 of the output's scale, which the metric's floor of 1e-6 of that scale turns into ~1e-5
+  on entries that are exactly zero).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,8 +26,9 @@ from .model import GENERATED_FUNCTIONS, Model
 from .testing import (
     Comparison,
     casadi_callable,
-    check_jacobian_fd,
+    central_difference,
     compare_with_symbolic,
+    relative_error,
     sample_inputs,
     singular_configurations,
 )
@@ -45,6 +48,8 @@ class VerifyReport:
     generated: dict[str, Comparison] = field(default_factory=dict)
     singular: dict[str, Comparison] = field(default_factory=dict)
     derivatives: dict[str, Comparison] = field(default_factory=dict)
+    #: sampled states left out of the qdd_r check because |det(I - J^+ A J)| < 0.05
+    det_b_skipped: int = 0
 
     @property
     def passed(self) -> bool:
@@ -63,6 +68,7 @@ class VerifyReport:
             "generated": {k: v.as_dict() for k, v in self.generated.items()},
             "singular": {k: v.as_dict() for k, v in self.singular.items()},
             "derivatives": {k: v.as_dict() for k, v in self.derivatives.items()},
+            "det_b_near_zero_samples": self.det_b_skipped,
         }
 
     def lines(self) -> list[str]:
@@ -77,55 +83,86 @@ class VerifyReport:
                 flag = "ok  " if c.ok(tol) else "FAIL"
                 extra = f", {c.nonfinite} non-finite" if c.nonfinite else ""
                 out.append(f"    {flag} {k:<28} max error {c.worst:.2e} ({c.samples} samples{extra})")
+        if self.det_b_skipped:
+            out.append(f"  note: {self.det_b_skipped} sampled state(s) with |det(I - J_x^+ A J_x)| < 0.05 "
+                       "(Eq. 53 near-singular) left out of the qdd_r check")
         out.append("PASSED" if self.passed else "FAILED")
         return out
 
 
-def _fd_checks(model: Model, count: int, seed: int) -> dict[str, Comparison]:
+def _fd_compare(
+    name: str,
+    cases: list[tuple[Callable[[np.ndarray], Any], Callable[[np.ndarray], Any], np.ndarray]],
+) -> Comparison:
+    """One comparison over many points: ``(f, jac, point)`` per case, a single error scale."""
+    fd, an = [], []
+    for f, jac, p in cases:
+        d = central_difference(f, p, h=1e-5, order=4)
+        fd.append(d.ravel())
+        an.append(np.asarray(jac(p), dtype=float).reshape(d.shape).ravel())
+    fd_a, an_a = np.array(fd), np.array(an)
+    err = relative_error(an_a, fd_a)
+    c = Comparison(name=name, samples=len(cases))
+    c.max_error[name] = float(err.max()) if err.size else 0.0
+    c.worst_sample[name] = int(np.argmax(err.max(axis=1))) if err.size else 0
+    c.nonfinite = int(np.sum(~np.isfinite(an_a)))
+    return c
+
+
+def _fd_checks(model: Model, count: int, seed: int) -> tuple[dict[str, Comparison], int]:
+    """Derivatives against central differences at sampled states.
+
+    States where ``|det(I - J_x^+ A J_x)| < 0.05`` are left out of the ``qdd_r`` check (``qd_r``
+    of Eq. 53 is unbounded there, so a difference quotient says nothing); their number is
+    returned.
+    """
     fns = model.functions
     rng = np.random.default_rng(seed)
     q = sample_inputs(model, "kinematics", count, seed)[0]
-    out: dict[str, Comparison] = {}
     kin = fns["kinematics"]
-    out["J_x"] = check_jacobian_fd(casadi_callable(kin, "x"), casadi_callable(kin, "J_x"), q, name="J_x")
-    out["J_r"] = check_jacobian_fd(casadi_callable(kin, "r"), casadi_callable(kin, "J_r"), q, name="J_r")
-    x_pts = np.array([np.array(kin(qi)[0]).ravel() for qi in q])
-    r_pts = np.array([np.array(kin(qi)[2]).ravel() for qi in q])
-    kp, ax, ar = model.spec.controller.k_p, model.spec.controller.alpha_x, model.spec.controller.alpha_r
-    pot_x, pot_r, wgt = fns["potential_x"], fns["potential_r"], fns["weight"]
-    des = fns["desired"]
-    # de_x against FD of P_D/(k_p alpha_x) in x with x_d held fixed (Eq. 41)
-    errs = []
-    for xi in x_pts:
+    out: dict[str, Comparison] = {}
+    for nm, val, jac in (("J_x", "x", "J_x"), ("J_r", "r", "J_r")):
+        out[nm] = _fd_compare(
+            nm, [(casadi_callable(kin, val), casadi_callable(kin, jac), qi) for qi in q]
+        )
+    x_pts = [np.array(kin(qi)[0]).ravel() for qi in q]
+    r_pts = [np.array(kin(qi)[2]).ravel() for qi in q]
+    ctl = model.spec.controller
+    pot_x, pot_r, wgt, des = fns["potential_x"], fns["potential_r"], fns["weight"], fns["desired"]
+    cases = []
+    for xi in x_pts:  # Eq. (41): gradient of P_D / (k_p alpha_x) in x, x_d held fixed
         xd = np.array(des(xi, rng.uniform(0, 30))[0]).ravel()
-        errs.append(check_jacobian_fd(
-            lambda v, xd=xd: np.array(pot_x(v, xd)[0]).ravel() / (kp * ax),
-            lambda v, xd=xd: np.array(pot_x(v, xd)[1]).reshape(1, -1), xi, name="de_x"))
-    out["de_x"] = _merge("de_x", errs)
-    out["de_r"] = check_jacobian_fd(
-        lambda v: np.array(pot_r(v)[0]).ravel() / (kp * ar),
-        lambda v: np.array(pot_r(v)[1]).reshape(1, -1), r_pts, name="de_r")
-    out["dw_dx"] = check_jacobian_fd(casadi_callable(wgt, "w"), casadi_callable(wgt, "dw_dx"), x_pts,
-                                     name="dw_dx")
-    # qdd_r = d/dt qd_r(q(t), t) along q(t) = q + t qd
-    qd_ref, qdd_ref = fns["qd_ref"], fns["qdd_ref"]
-    errs = []
+        cases.append((
+            lambda v, xd=xd: np.array(pot_x(v, xd)[0]).ravel() / (ctl.k_p * ctl.alpha_x),
+            lambda v, xd=xd: np.array(pot_x(v, xd)[1]).reshape(1, -1),
+            xi,
+        ))
+    out["de_x"] = _fd_compare("de_x", cases)
+    out["de_r"] = _fd_compare("de_r", [(
+        lambda v: np.array(pot_r(v)[0]).ravel() / (ctl.k_p * ctl.alpha_r),
+        lambda v: np.array(pot_r(v)[1]).reshape(1, -1),
+        ri,
+    ) for ri in r_pts])
+    out["dw_dx"] = _fd_compare(
+        "dw_dx", [(casadi_callable(wgt, "w"), casadi_callable(wgt, "dw_dx"), xi) for xi in x_pts]
+    )
+    # qdd_r = d/dt qd_r(q(t), t) along q(t) = q + t qd (Eq. 53 differentiated)
+    qd_ref, qdd_ref, diag = fns["qd_ref"], fns["qdd_ref"], fns["diagnostics"]
+    th0, th = list(model.theta_hat0), list(model.theta_true)
+    cases, skipped = [], 0
     for qi in q:
         qd = rng.uniform(-2, 2, model.n)
         t0 = rng.uniform(0, 30)
-        errs.append(check_jacobian_fd(
+        if abs(float(diag(qi, qd, t0, th0, th)[12])) < 0.05:
+            skipped += 1
+            continue
+        cases.append((
             lambda s, qi=qi, qd=qd, t0=t0: np.array(qd_ref(qi + s[0] * qd, t0 + s[0])).ravel(),
             lambda s, qi=qi, qd=qd, t0=t0: np.array(qdd_ref(qi, qd, t0)).reshape(-1, 1),
-            [0.0], name="qdd_r"))
-    out["qdd_r"] = _merge("qdd_r", errs)
-    return out
-
-
-def _merge(name: str, parts: list[Comparison]) -> Comparison:
-    c = Comparison(name=name, samples=len(parts))
-    c.max_error[name] = max((p.worst for p in parts), default=0.0)
-    c.nonfinite = sum(p.nonfinite for p in parts)
-    return c
+            np.zeros(1),
+        ))
+    out["qdd_r"] = _fd_compare("qdd_r", cases)
+    return out, skipped
 
 
 def verify(
@@ -148,5 +185,5 @@ def verify(
         for fname in ("controller", "diagnostics"):
             inputs = sample_inputs(model, fname, len(qs), seed + 1, q=qs)
             rep.singular[f"{kind}.{fname}"] = compare_with_symbolic(model, be, fname, inputs=inputs)
-    rep.derivatives = _fd_checks(model, fd_samples, seed)
+    rep.derivatives, rep.det_b_skipped = _fd_checks(model, fd_samples, seed)
     return rep

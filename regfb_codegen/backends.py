@@ -1,0 +1,424 @@
+"""Backends: one interface to the symbolic model, the generated Python and the generated C.
+
+:func:`load_backend` returns a :class:`Backend` whose methods are the generated functions
+(:data:`regfb_codegen.model.GENERATED_FUNCTIONS`), e.g.
+``b.controller(q, qd, t, theta_hat) -> (tau, theta_hat_dot)``, whatever evaluates them:
+
+``"symbolic"``
+    the CasADi functions of the model (``model.functions``), through CasADi's preallocated
+    evaluation buffers (``Function.buffer``);
+``"python"``
+    the generated pure-Python module ``<prefix>.py``, imported from ``generated_dir`` when the
+    file there is what the model generates, else from a fresh render in a temporary folder;
+``"c"``
+    the generated C, compiled into ``lib<prefix>.so`` in a cache folder
+    (``$REGFB_CACHE_DIR``, else ``$XDG_CACHE_HOME/regfb``, else ``~/.cache/regfb``; one
+    sub-folder per hash of sources and compiler command, reused when present) and called
+    through the generated ctypes module's preallocated-buffer fast path.
+
+Calling convention (all kinds): inputs are NumPy arrays, sequences or floats (a scalar input
+also accepts a 1-element array; a matrix input a 2-D array or a flat column-major sequence).
+The result is a named tuple (fields = output names) of new float64 NumPy arrays: shape ``(k,)``
+for vectors, ``(1,)`` for scalars (``V[1]`` in the model table), ``(rows, cols)`` for matrices.
+A backend reuses its buffers between calls: use one backend per thread.
+"""
+
+from __future__ import annotations
+
+import atexit
+import hashlib
+import os
+import shlex
+import shutil
+import subprocess
+import sys
+import tempfile
+import types
+from collections import namedtuple
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from .errors import GenerationError
+from .model import GENERATED_FUNCTIONS
+
+__all__ = ["Backend", "load_backend", "cache_dir", "KINDS"]
+
+#: The backend kinds.
+KINDS: tuple[str, ...] = ("symbolic", "python", "c")
+
+_C_FLAGS = ("-std=c99", "-O2", "-fPIC", "-shared")
+
+
+class Backend:
+    """Evaluate the generated functions of a model with one implementation.
+
+    Attributes
+    ----------
+    kind : {"symbolic", "python", "c"}
+        Which implementation.
+    model : Model
+        The model.
+    functions : tuple of str
+        Names of the functions, each also a method of this object.
+    location : pathlib.Path or None
+        The module or library used (``None`` for ``"symbolic"``).
+    stale : bool or None
+        Whether the files in ``generated_dir`` differ from what the model generates
+        (``None`` when not checked or the folder does not exist).
+    """
+
+    def __init__(
+        self,
+        kind: str,
+        model: Any,
+        calls: dict[str, Callable[..., tuple]],
+        location: Path | None = None,
+        stale: bool | None = None,
+    ) -> None:
+        self.kind = kind
+        self.model = model
+        self.functions = tuple(calls)
+        self.location = location
+        self.stale = stale
+        for name, call in calls.items():
+            setattr(self, name, call)
+
+    def __repr__(self) -> str:
+        where = f", location={str(self.location)!r}" if self.location else ""
+        return f"Backend(kind={self.kind!r}, functions={self.functions!r}{where})"
+
+
+# --------------------------------------------------------------------------------------------
+# argument conversion
+
+
+def _scalar(x: Any) -> float:
+    if type(x) is float:
+        return x
+    a = np.asarray(x, dtype=float)
+    if a.size != 1:
+        raise ValueError(f"expected a scalar, got an array of shape {a.shape}")
+    return float(a.reshape(-1)[0])
+
+
+def _flat(x: Any) -> Any:
+    """A flat sequence for the pure-Python module (lists and 1-D arrays pass through)."""
+    t = type(x)
+    if t is list or t is tuple:
+        return x
+    if t is np.ndarray and x.ndim == 1:
+        return x.tolist()
+    return np.ravel(np.asarray(x, dtype=float), order="F").tolist()
+
+
+def _column_major(x: Any) -> Any:
+    return np.ravel(np.asarray(x, dtype=float), order="F")
+
+
+class _Sig:
+    """Names and shapes of one function's inputs and outputs."""
+
+    def __init__(self, f: Any, name: str) -> None:
+        self.name = name
+        self.in_names = list(f.name_in())
+        self.out_names = list(f.name_out())
+        self.in_shapes = [(f.size1_in(i), f.size2_in(i)) for i in range(f.n_in())]
+        self.out_shapes = [(f.size1_out(i), f.size2_out(i)) for i in range(f.n_out())]
+        self.result = namedtuple(f"{name}_result", self.out_names)  # type: ignore[misc]
+        self.result.__doc__ = f"Outputs of {name}: {', '.join(self.out_names)}."
+
+    @staticmethod
+    def kind(shape: tuple[int, int]) -> str:
+        rows, cols = shape
+        if rows * cols == 1:
+            return "scalar"
+        return "vector" if (rows == 1 or cols == 1) else "matrix"
+
+
+def _make_function(sig: _Sig, body: list[str], namespace: dict[str, Any]) -> Callable[..., tuple]:
+    """Compile a small straight-line wrapper (no per-call loops)."""
+    params = ", ".join(sig.in_names)
+    source = f"def {sig.name}({params}):\n" + "".join(f"    {line}\n" for line in body)
+    namespace = {"_R": sig.result, **namespace}
+    exec(compile(source, f"<regfb backend {sig.name}>", "exec"), namespace)
+    fun = namespace[sig.name]
+    fun.__doc__ = f"{sig.name}({params}) -> ({', '.join(sig.out_names)})"
+    return fun
+
+
+def _output_expr(var: str, shape: tuple[int, int]) -> str:
+    rows, cols = shape
+    if _Sig.kind(shape) == "matrix":
+        return f"{var}.reshape(({rows}, {cols}), order='F').copy()"
+    return f"{var}.copy()"
+
+
+# --------------------------------------------------------------------------------------------
+# symbolic
+
+
+def _symbolic_call(f: Any, sig: _Sig) -> Callable[..., tuple]:
+    ins = [np.zeros(r * c) for r, c in sig.in_shapes]
+    outs = [np.zeros(r * c) for r, c in sig.out_shapes]
+    if hasattr(f, "buffer"):
+        buf, trigger = f.buffer()
+        for i, a in enumerate(ins):
+            buf.set_arg(i, memoryview(a))
+        for i, a in enumerate(outs):
+            buf.set_res(i, memoryview(a))
+        keep = (f, buf)
+    else:  # pragma: no cover - CasADi without Function.buffer
+
+        def trigger() -> None:
+            res = f.call([a.copy() for a in ins])
+            for o, r in zip(outs, res, strict=True):
+                o[:] = np.asarray(r).ravel(order="F")
+
+        keep = (f,)
+    ns: dict[str, Any] = {"_trigger": trigger, "_keep": keep, "_F": _column_major}
+    body = []
+    for i, (name, shape) in enumerate(zip(sig.in_names, sig.in_shapes, strict=True)):
+        ns[f"_i{i}"] = ins[i]
+        arg = f"_F({name})" if _Sig.kind(shape) == "matrix" else name
+        body.append(f"_i{i}[:] = {arg}")
+    body.append("_trigger()")
+    for i, out in enumerate(outs):
+        ns[f"_o{i}"] = out
+    results = ", ".join(_output_expr(f"_o{i}", s) for i, s in enumerate(sig.out_shapes))
+    body.append(f"return _R({results})")
+    return _make_function(sig, body, ns)
+
+
+# --------------------------------------------------------------------------------------------
+# python
+
+
+def _python_call(g: Callable[..., tuple], sig: _Sig) -> Callable[..., tuple]:
+    ns: dict[str, Any] = {"_g": g, "_s": _scalar, "_v": _flat, "_a": np.array}
+    args = []
+    for name, shape in zip(sig.in_names, sig.in_shapes, strict=True):
+        args.append(f"_s({name})" if _Sig.kind(shape) == "scalar" else f"_v({name})")
+    body = [f"_r = _g({', '.join(args)})"]
+    results = []
+    for i, shape in enumerate(sig.out_shapes):
+        kind = _Sig.kind(shape)
+        if kind == "scalar":
+            results.append(f"_a((_r[{i}],))")
+        elif kind == "vector":
+            results.append(f"_a(_r[{i}])")
+        else:
+            results.append(f"_a(_r[{i}]).reshape({shape}, order='F')")
+    body.append(f"return _R({', '.join(results)})")
+    return _make_function(sig, body, ns)
+
+
+# --------------------------------------------------------------------------------------------
+# C
+
+
+def _c_call(fast: Any, sig: _Sig) -> Callable[..., tuple]:
+    ns: dict[str, Any] = {"_fast": fast, "_s": _scalar, "_F": _column_major}
+    body = []
+    for i, (name, shape, buf) in enumerate(
+        zip(sig.in_names, sig.in_shapes, fast.inputs, strict=True)
+    ):
+        kind = _Sig.kind(shape)
+        if kind == "scalar":
+            ns[f"_b{i}"] = buf
+            body.append(f"_b{i}.value = _s({name})")
+        else:
+            ns[f"_i{i}"] = np.ctypeslib.as_array(buf)
+            arg = f"_F({name})" if kind == "matrix" else name
+            body.append(f"_i{i}[:] = {arg}")
+    body.append("_fast()")
+    for i, buf in enumerate(fast.outputs):
+        ns[f"_o{i}"] = np.ctypeslib.as_array(buf)
+    results = ", ".join(_output_expr(f"_o{i}", s) for i, s in enumerate(sig.out_shapes))
+    body.append(f"return _R({results})")
+    return _make_function(sig, body, ns)
+
+
+def cache_dir() -> Path:
+    """Root of the compiled-library cache.
+
+    Returns
+    -------
+    pathlib.Path
+        ``$REGFB_CACHE_DIR``, else ``$XDG_CACHE_HOME/regfb``, else ``~/.cache/regfb``.
+    """
+    env = os.environ.get("REGFB_CACHE_DIR")
+    if env:
+        return Path(env)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "regfb"
+
+
+def _compiler() -> list[str]:
+    cc = shlex.split(os.environ.get("CC", "") or "gcc")
+    if not cc or shutil.which(cc[0]) is None:
+        raise GenerationError(f"C compiler {cc[0] if cc else ''!r} not found (set CC)")
+    return cc
+
+
+def _compile_library(prefix: str, sources: dict[str, bytes]) -> Path:
+    """Folder in the cache holding ``lib<prefix>.so`` built from ``sources`` (built if needed)."""
+    cc = _compiler()
+    command = [*cc, *_C_FLAGS, "-o", f"lib{prefix}.so", f"{prefix}.c", f"{prefix}_core.c", "-lm"]
+    h = hashlib.sha256()
+    h.update(repr((command, sys.platform)).encode())
+    for name in sorted(sources):
+        h.update(name.encode() + b"\0" + hashlib.sha256(sources[name]).digest())
+    root = cache_dir()
+    final = root / h.hexdigest()[:32]
+    library = final / f"lib{prefix}.so"
+    if library.is_file():
+        return final
+    root.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=".build-", dir=root))
+    try:
+        for name, data in sources.items():
+            (tmp / name).write_bytes(data)
+        proc = subprocess.run(command, cwd=tmp, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise GenerationError(
+                f"compiling lib{prefix}.so failed ({shlex.join(command)}):\n{proc.stderr}"
+            )
+        try:
+            os.rename(tmp, final)
+        except OSError:
+            if not library.is_file():  # not a concurrent build that won the race
+                raise
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return final
+
+
+# --------------------------------------------------------------------------------------------
+# loading
+
+
+def _load_module(path: Path, name: str) -> types.ModuleType:
+    """Import a generated module from a file without ``sys.modules`` or ``__pycache__``."""
+    module = types.ModuleType(name)
+    module.__file__ = str(path)
+    source = path.read_bytes()
+    exec(compile(source, str(path), "exec"), module.__dict__)
+    return module
+
+
+_TEMP_DIRS: list[str] = []
+
+
+def _temp_dir() -> Path:
+    if not _TEMP_DIRS:
+        atexit.register(lambda: [shutil.rmtree(d, ignore_errors=True) for d in _TEMP_DIRS])
+    d = tempfile.mkdtemp(prefix="regfb-generated-")
+    _TEMP_DIRS.append(d)
+    return Path(d)
+
+
+_RENDERERS: dict[int, tuple[Any, Any]] = {}
+
+
+def _renderer(model: Any) -> Any:
+    """The (cached) renderer of ``model``; parts are rendered once per process."""
+    from .codegen import _Renderer
+
+    hit = _RENDERERS.get(id(model))
+    if hit is not None and hit[0] is model:
+        return hit[1]
+    renderer = _Renderer(model)
+    if len(_RENDERERS) >= 8:
+        _RENDERERS.pop(next(iter(_RENDERERS)))
+    _RENDERERS[id(model)] = (model, renderer)
+    return renderer
+
+
+def _stale(directory: Path, files: dict[str, bytes]) -> bool | None:
+    if not directory.is_dir():
+        return None
+    return any(
+        not (directory / name).is_file() or (directory / name).read_bytes() != data
+        for name, data in files.items()
+    )
+
+
+def load_backend(
+    model: Any,
+    kind: Literal["symbolic", "python", "c"],
+    generated_dir: str | os.PathLike[str] | None = None,
+) -> Backend:
+    """A :class:`Backend` evaluating the generated functions of ``model``.
+
+    Parameters
+    ----------
+    model : Model
+        A built model.
+    kind : {"symbolic", "python", "c"}
+        Implementation to use (see the module docstring).
+    generated_dir : path, optional
+        Folder of the generated files; default ``generated/<spec name>`` relative to the
+        current directory. ``"python"`` imports ``<prefix>.py`` from there when it is what the
+        model generates (else from a fresh render in a temporary folder); ``"c"`` always builds
+        from freshly rendered sources (identical to the folder's when it is up to date) and
+        only reports whether the folder is stale.
+
+    Returns
+    -------
+    Backend
+        With one method per function of :data:`GENERATED_FUNCTIONS`.
+
+    Raises
+    ------
+    ValueError
+        For an unknown ``kind``.
+    GenerationError
+        When the code cannot be generated or compiled.
+    """
+    if kind not in KINDS:
+        raise ValueError(f"unknown backend kind {kind!r}; expected one of {', '.join(KINDS)}")
+    missing = [n for n in GENERATED_FUNCTIONS if n not in model.functions]
+    if missing:
+        raise GenerationError(f"the model has no function(s) {', '.join(missing)}")
+    sigs = {n: _Sig(model.functions[n], n) for n in GENERATED_FUNCTIONS}
+    directory = (
+        Path(generated_dir)
+        if generated_dir is not None
+        else (Path("generated") / str(model.spec.name))
+    )
+
+    if kind == "symbolic":
+        calls = {n: _symbolic_call(model.functions[n], s) for n, s in sigs.items()}
+        return Backend(kind, model, calls)
+
+    r = _renderer(model)
+    prefix = r.prefix
+    if kind == "python":
+        name = f"{prefix}.py"
+        wanted = r.python_module
+        on_disk = directory / name
+        stale = _stale(directory, {name: wanted})
+        if stale is False:
+            path = on_disk
+        else:
+            path = _temp_dir() / name
+            path.write_bytes(wanted)
+        module = _load_module(path, f"regfb_generated_{prefix}")
+        calls = {n: _python_call(getattr(module, n), s) for n, s in sigs.items()}
+        return Backend(kind, model, calls, location=path, stale=stale)
+
+    c_files = r.c_files
+    sources = {
+        n: c_files[n]
+        for n in (f"{prefix}.c", f"{prefix}.h", f"{prefix}_core.c", f"{prefix}_core.h")
+    }
+    sources[f"{prefix}_ctypes.py"] = r.ctypes_module
+    stale = _stale(directory, sources)
+    folder = _compile_library(prefix, sources)
+    module = _load_module(folder / f"{prefix}_ctypes.py", f"regfb_generated_{prefix}_ctypes")
+    library = module.Library(folder / f"lib{prefix}.so")
+    calls = {n: _c_call(library.fast(n), s) for n, s in sigs.items()}
+    return Backend(kind, model, calls, location=Path(library.path), stale=stale)

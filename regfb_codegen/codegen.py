@@ -1,0 +1,1014 @@
+"""Code generation: stage 3 of the pipeline (spec -> model -> **generated files**).
+
+:func:`render` turns a built model into the files of ``generated/<spec name>/`` (in memory,
+deterministic: the same model gives byte-identical files), :func:`generate` writes them
+atomically and :func:`check` lists the differences between a folder and what the model renders.
+
+Files (``P`` = ``spec.codegen.prefix``), for the functions of
+:data:`regfb_codegen.model.GENERATED_FUNCTIONS`:
+
+=================== ===========================================================================
+``P.h``, ``P.c``    firmware-facing C99 API: ``int P_controller(const double q[2], ...,
+                    double tau[2], ...)`` (scalar inputs by value), no heap, reentrant
+``P_core.c/.h``     the CasADi-generated core (CasADi calling convention, internal)
+``example_main.c``  evaluates ``P_controller`` once and prints its outputs
+``Makefile``        ``build/libP.a``, ``build/libP.so`` and ``build/example`` with
+                    ``gcc -std=c99 -Wall -Wextra -Werror -pedantic -O2``
+``P.py``            pure-Python evaluation (standard library ``math`` only, see
+                    :mod:`regfb_codegen.pyemit` for the calling convention)
+``P_ctypes.py``     ctypes binding of ``libP.so`` with the same calling convention, plus a
+                    preallocated-buffer fast path
+``manifest.json``   spec name and sha256, generator and CasADi versions, every other file with
+                    its sha256 and size
+``.gitignore``      ignores ``build/`` and ``__pycache__/``
+=================== ===========================================================================
+
+Every file starts with a comment naming the spec, its sha256 and the generator version (no
+timestamps). The model may carry ``descriptions``, a mapping from ``"<function>"`` or
+``"<function>.<argument>"`` to text, used in the generated documentation instead of the defaults.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+import shutil
+import tempfile
+import textwrap
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+from .errors import GenerationError
+from .model import GENERATED_FUNCTIONS
+
+__all__ = [
+    "render",
+    "generate",
+    "check",
+    "template_env",
+    "generator_version",
+    "default_output_dir",
+    "prepare_function",
+    "IGNORED_DIRS",
+]
+
+#: Folders inside a generated folder that :func:`check` ignores (build products).
+IGNORED_DIRS: tuple[str, ...] = ("build", "__pycache__")
+
+_C_KEYWORDS = frozenset(
+    """auto break case char const continue default do double else enum extern float for goto if
+    inline int long register restrict return short signed sizeof static struct switch typedef
+    union unsigned void volatile while _Bool _Complex _Imaginary errno NAN INFINITY""".split()
+)
+
+_FUNCTION_DOC = {
+    "controller": "Control law (54) and adaptation law (55) of the regional feedback controller.",
+    "diagnostics": "Diagnostic signals: task position, regional errors, reference velocity, "
+    "Lyapunov function, active feedback.",
+    "plant": "Forward dynamics of the robot (1): qdd = M(q)^-1 (tau - C(q, qd) qd - g(q)).",
+}
+
+_ARG_DOC = {
+    "q": "joint angles q [rad]",
+    "qd": "joint velocities dq/dt [rad/s]",
+    "t": "time t [s]",
+    "theta_hat": "estimated base parameters theta_hat",
+    "theta": "true base parameters theta (for V and Vdot)",
+    "tau": "joint torques tau [N m]",
+    "pi": "standard inertial parameters of the plant (4 per link)",
+    "theta_hat_dot": "adaptation law (55): d theta_hat / dt",
+    "x": "task-space position x (tool point) [m]",
+    "x_d": "desired position x_d (49), with weight factors",
+    "x_d_nominal": "nominal desired position x_c + x_v(t)",
+    "w": "weight factors w_i (A.1)",
+    "de_x": "regional error Delta epsilon_x (41)",
+    "de_r": "regional error Delta epsilon_r (33)",
+    "s": "sliding vector s = qd - qd_r",
+    "qd_r": "reference joint velocity qd_r (53)",
+    "V": "Lyapunov function V (58)",
+    "Vdot": "right side of (59)",
+    "r_active": "1.0 where the r-feedback term is non-zero, else 0.0",
+    "x_active": "1.0 where the x-feedback term is non-zero, else 0.0",
+    "det_B": "det(I_n - J_x^+ A J_x), the matrix inverted in (53)",
+    "qdd": "joint accelerations d^2q/dt^2 [rad/s^2]",
+}
+
+_ARG_ENTRY_NAMES = {"theta_hat": "theta_names", "theta": "theta_names", "pi": "pi_names"}
+
+
+# --------------------------------------------------------------------------------------------
+# versions, templates, headers
+
+
+def generator_version() -> str:
+    """Version of the generator written into every file.
+
+    ``regfb_codegen.__version__`` when importable, else the installed distribution's version
+    (``importlib.metadata``), else ``"0.1.0"``.
+
+    Returns
+    -------
+    str
+        The version string.
+    """
+    try:
+        from . import __version__  # type: ignore[attr-defined]
+
+        return str(__version__)
+    except ImportError:
+        pass
+    try:
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            return version("regfb")
+        except PackageNotFoundError:
+            pass
+    except ImportError:  # pragma: no cover
+        pass
+    return "0.1.0"
+
+
+def _templates_root() -> Any:
+    """``regfb_codegen.templates`` when installed, else the repository's ``templates/``."""
+    from importlib.resources import files
+
+    try:
+        root = files("regfb_codegen.templates")
+        if root.joinpath("c_header.h.j2").is_file():
+            return root
+    except ModuleNotFoundError:
+        pass
+    return Path(__file__).resolve().parent.parent / "templates"
+
+
+def template_env() -> Any:
+    """The jinja2 environment of the code templates.
+
+    Templates are read with :func:`importlib.resources.files` from the package
+    ``regfb_codegen.templates`` (how they ship in the wheel) and, when the package is not
+    installed, from the repository's top-level ``templates/`` folder.
+
+    Returns
+    -------
+    jinja2.Environment
+        Strict (undefined names are errors), no autoescaping, ``trim_blocks`` and
+        ``lstrip_blocks`` on, trailing newline kept.
+    """
+    import jinja2
+
+    root = _templates_root()
+
+    def load(name: str) -> str | None:
+        path = root.joinpath(name)
+        return path.read_text(encoding="utf-8") if path.is_file() else None
+
+    return jinja2.Environment(
+        loader=jinja2.FunctionLoader(load),
+        undefined=jinja2.StrictUndefined,
+        autoescape=False,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+    )
+
+
+def _header_lines(spec_name: str, sha256: str, version: str) -> list[str]:
+    return [
+        f'Generated by regfb_codegen {version} from spec "{spec_name}"',
+        f"(spec sha256 {sha256 or 'unknown'}).",
+        "Do not edit: regenerate with `regfb generate`.",
+    ]
+
+
+def _comment_c(lines: Sequence[str]) -> str:
+    body = [line.replace("*/", "* /") for line in lines]
+    return "/*\n" + "".join(f" * {line}".rstrip() + "\n" for line in body) + " */"
+
+
+def _comment_hash(lines: Sequence[str]) -> str:
+    return "\n".join(f"# {line}" for line in lines)
+
+
+# --------------------------------------------------------------------------------------------
+# functions
+
+
+def prepare_function(f: Any, name: str) -> Any:
+    """The SX function ``f`` renamed to ``name``, with dense inputs and outputs.
+
+    Parameters
+    ----------
+    f : casadi.Function
+        An SX function.
+    name : str
+        New name (the name of the C symbol CasADi generates).
+
+    Returns
+    -------
+    casadi.Function
+        Same inputs/outputs (names, shapes) and the same operations; structurally zero entries
+        become explicit inputs (ignored) and outputs (``0``), so every argument is a dense
+        column-major array.
+    """
+    import casadi
+
+    if not f.is_a("SXFunction"):
+        raise GenerationError(f"function {f.name()!r} is not an SX function ({f.class_name()})")
+    dense = all(f.sparsity_in(i).is_dense() for i in range(f.n_in())) and all(
+        f.sparsity_out(i).is_dense() for i in range(f.n_out())
+    )
+    if dense:
+        args = f.sx_in()
+        outs = f.call(args)
+    else:
+        args = [casadi.SX.sym(f.name_in(i), f.size1_in(i), f.size2_in(i)) for i in range(f.n_in())]
+        projected = [
+            casadi.project(a, f.sparsity_in(i)) if not f.sparsity_in(i).is_dense() else a
+            for i, a in enumerate(args)
+        ]
+        outs = [casadi.densify(o) for o in f.call(projected)]
+    return casadi.Function(name, args, outs, f.name_in(), f.name_out())
+
+
+@dataclass(frozen=True)
+class _Arg:
+    """One input or output of a generated function, with everything the templates print."""
+
+    name: str
+    rows: int
+    cols: int
+    is_input: bool
+    description: str
+    entries: tuple[str, ...] = ()
+
+    @property
+    def numel(self) -> int:
+        return self.rows * self.cols
+
+    @property
+    def scalar(self) -> bool:
+        return self.numel == 1
+
+    @property
+    def shape(self) -> str:
+        if self.scalar:
+            return "scalar"
+        if self.cols == 1 or self.rows == 1:
+            return f"{self.numel}"
+        return f"{self.rows} x {self.cols}, column-major"
+
+    def c_param(self) -> str:
+        if self.is_input:
+            return (
+                f"double {self.name}" if self.scalar else f"const double {self.name}[{self.numel}]"
+            )
+        return f"double {self.name}[{self.numel}]"
+
+    def c_label(self) -> str:
+        return self.name if (self.scalar and self.is_input) else f"{self.name}[{self.numel}]"
+
+    def py_type(self) -> str:
+        if self.scalar:
+            return "float"
+        kind = "sequence" if self.is_input else "list"
+        extra = "" if (self.cols == 1 or self.rows == 1) else f" ({self.shape})"
+        return f"{kind} of {self.numel} float{extra}"
+
+
+@dataclass
+class _Func:
+    name: str
+    prefix: str
+    function: Any  # prepared casadi.Function (dense, named <prefix>_core_<name>)
+    description: str
+    inputs: list[_Arg]
+    outputs: list[_Arg]
+    core_sizes: dict[str, int] | None = field(default=None, repr=False)
+
+    @property
+    def c_name(self) -> str:
+        return f"{self.prefix}_{self.name}"
+
+    @property
+    def core_name(self) -> str:
+        return f"{self.prefix}_core_{self.name}"
+
+    @property
+    def macro(self) -> str:
+        return self.c_name.upper()
+
+    @property
+    def ios(self) -> list[dict[str, Any]]:
+        return [
+            {"macro": f"{self.macro}_{a.name.upper()}_SIZE", "numel": a.numel}
+            for a in self.inputs + self.outputs
+        ]
+
+    def sizes(self) -> dict[str, int]:
+        """Work sizes of the wrapper's local arrays (each at least 1: C has no empty arrays).
+
+        The sizes the generated core reports (``<core>_SZ_*`` of its header) when known:
+        for SX functions CasADi's C keeps intermediates in local variables, so its ``sz_w``
+        is 0 while ``f.sz_w()`` counts the registers of CasADi's virtual machine (hundreds of
+        doubles of stack saved on the firmware). Otherwise ``f.sz_arg()`` ... ``f.sz_w()``.
+        """
+        f = self.function
+        known = self.core_sizes or {}
+        sizes = {
+            "sz_arg": known.get("sz_arg", int(f.sz_arg())),
+            "sz_res": known.get("sz_res", int(f.sz_res())),
+            "sz_iw": known.get("sz_iw", int(f.sz_iw())),
+            "sz_w": known.get("sz_w", int(f.sz_w())),
+        }
+        sizes["sz_arg"] = max(sizes["sz_arg"], len(self.inputs))
+        sizes["sz_res"] = max(sizes["sz_res"], len(self.outputs))
+        return {k: max(v, 1) for k, v in sizes.items()}
+
+    # C ------------------------------------------------------------------------------------
+    def c_params(self) -> str:
+        params = [a.c_param() for a in self.inputs + self.outputs]
+        one_line = ", ".join(params)
+        if len(one_line) + len(self.c_name) < 90:
+            return one_line
+        return "\n    " + ",\n    ".join(params)
+
+    def c_doc(self) -> str:
+        width = max(len(a.c_label()) for a in self.inputs + self.outputs) + 2
+        sz = self.sizes()
+        lines = textwrap.wrap(f"{self.c_name}: {self.description}", 96) + [""]
+        for title, args in (
+            ("Inputs (read only):", self.inputs),
+            ("Outputs (written):", self.outputs),
+        ):
+            lines.append(title)
+            for a in args:
+                text = a.description + (
+                    "" if a.shape in ("scalar", f"{a.numel}") else f" ({a.shape})"
+                )
+                lines.append(f"  {a.c_label().ljust(width)}{text}")
+                for k, entry in enumerate(a.entries):
+                    lines.append(f"  {''.ljust(width)}  [{k}] {entry}")
+        lines += [
+            "",
+            "Returns 0 on success. Work arrays on the stack: "
+            f"{sz['sz_w']} double, {sz['sz_iw']} int, {sz['sz_arg'] + sz['sz_res']} pointer.",
+        ]
+        return _comment_c(lines).replace("/*\n", "/**\n", 1)
+
+    def c_setup(self) -> list[str]:
+        sz = self.sizes()
+        lines = []
+        for i, a in enumerate(self.inputs):
+            lines.append(f"arg_[{i}] = {'&' if a.scalar else ''}{a.name};")
+        for i in range(len(self.inputs), sz["sz_arg"]):
+            lines.append(f"arg_[{i}] = 0;")
+        for i, a in enumerate(self.outputs):
+            lines.append(f"res_[{i}] = {a.name};")
+        for i in range(len(self.outputs), sz["sz_res"]):
+            lines.append(f"res_[{i}] = 0;")
+        return lines
+
+    # Python -------------------------------------------------------------------------------
+    def py_params(self) -> str:
+        return ", ".join(a.name for a in self.inputs)
+
+    def py_docstring(self) -> str:
+        lines = [self.description, "", "Parameters", "----------"]
+        for a in self.inputs:
+            lines += [f"{a.name} : {a.py_type()}", f"    {_sentence(a.description)}"]
+            lines += [f"    [{k}] {e}" for k, e in enumerate(a.entries)]
+        lines += ["", "Returns", "-------"]
+        for a in self.outputs:
+            lines += [f"{a.name} : {a.py_type()}", f"    {_sentence(a.description)}"]
+            lines += [f"    [{k}] {e}" for k, e in enumerate(a.entries)]
+        return "\n".join(lines)
+
+    def signature(self) -> tuple:
+        return (
+            tuple((a.name, a.rows, a.cols) for a in self.inputs),
+            tuple((a.name, a.rows, a.cols) for a in self.outputs),
+        )
+
+    def ct_body(self) -> list[str]:
+        lines = [f"{a.name}_ = _A{max(a.numel, 1)}()" for a in self.outputs]
+        args = []
+        for a in self.inputs:
+            if a.scalar:
+                args.append(a.name)
+            else:
+                args.append(f'_array({a.name}, _A{a.numel}, "{self.name}: {a.name}")')
+        args += [f"{a.name}_" for a in self.outputs]
+        call = f"status_ = self._{self.name}({', '.join(args)})"
+        if len(call) > 80:
+            call = f"status_ = self._{self.name}(\n" + "".join(f"    {a},\n" for a in args) + ")"
+        lines += call.split("\n")
+        lines += [
+            "if status_:",
+            f'    raise RuntimeError(f"{self.c_name} returned status {{status_}}")',
+        ]
+        results = [f"{a.name}_[0]" if a.scalar else f"{a.name}_[:]" for a in self.outputs]
+        tail = "," if len(results) == 1 else ""
+        lines.append(f"return ({', '.join(results)}{tail})")
+        return lines
+
+
+def _sentence(text: str) -> str:
+    text = text.strip()
+    return text if (not text or text.endswith(".")) else text + "."
+
+
+def _indent_docstring(doc: str, indent: str) -> str:
+    from .pyemit import _format_docstring
+
+    return "\n".join(_format_docstring(doc, indent))
+
+
+def _py_literal(value: Any) -> str:
+    """Deterministic Python literal (floats with repr, tuples, dicts in insertion order)."""
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, bool) or value is None:
+        return repr(value)
+    if isinstance(value, int):
+        return repr(value)
+    if isinstance(value, float):
+        return (
+            repr(value)
+            if value == value and abs(value) != float("inf")
+            else f"float({str(value)!r})"
+        )
+    if isinstance(value, tuple | list):
+        inner = ", ".join(_py_literal(v) for v in value)
+        return f"({inner},)" if len(value) == 1 else f"({inner})"
+    if isinstance(value, Mapping):
+        return (
+            "{" + ", ".join(f"{_py_literal(k)}: {_py_literal(v)}" for k, v in value.items()) + "}"
+        )
+    raise TypeError(f"no literal for {type(value).__name__}")
+
+
+def _py_block_dict(d: Mapping[str, Any]) -> str:
+    """A dict literal with one key per line (stable, readable diffs)."""
+    if not d:
+        return "{}"
+    return "{\n" + "".join(f"    {_py_literal(k)}: {_py_literal(v)},\n" for k, v in d.items()) + "}"
+
+
+def _c_double(value: float) -> str:
+    v = float(value)
+    if v != v or abs(v) == float("inf"):
+        raise GenerationError(f"cannot write the non-finite value {v} as a C constant")
+    return repr(v)
+
+
+# --------------------------------------------------------------------------------------------
+# the renderer
+
+
+class _Renderer:
+    """Everything rendered from one model; parts are computed lazily and cached."""
+
+    def __init__(self, model: Any) -> None:
+        self.model = model
+        spec = model.spec
+        self.spec_name = str(spec.name)
+        if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.\-]*", self.spec_name):
+            raise GenerationError(f"spec name {self.spec_name!r} cannot name a folder")
+        self.spec_sha256 = str(getattr(spec, "sha256", "") or "")
+        self.prefix = str(spec.codegen.prefix)
+        if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", self.prefix) or self.prefix.lower() in {
+            k.lower() for k in _C_KEYWORDS
+        }:
+            raise GenerationError(f"codegen.prefix {self.prefix!r} is not a usable C identifier")
+        self.P = self.prefix.upper()
+        self.version = generator_version()
+        self.header = _header_lines(self.spec_name, self.spec_sha256, self.version)
+        self.descriptions: Mapping[str, str] = getattr(model, "descriptions", None) or {}
+
+    # -- functions --------------------------------------------------------------------------
+    @cached_property
+    def functions(self) -> list[_Func]:
+        from .pyemit import check_identifier
+
+        funcs = self.model.functions
+        missing = [n for n in GENERATED_FUNCTIONS if n not in funcs]
+        if missing:
+            raise GenerationError(f"the model has no function(s) {', '.join(missing)}")
+        result = []
+        for name in GENERATED_FUNCTIONS:
+            f = funcs[name]
+            prepared = prepare_function(f, f"{self.prefix}_core_{name}")
+            args = []
+            for is_input, names in ((True, f.name_in()), (False, f.name_out())):
+                for i, arg in enumerate(names):
+                    what = f"function {name!r} {'input' if is_input else 'output'}"
+                    check_identifier(arg, what)
+                    if arg in _C_KEYWORDS or arg in ("self", "main", "printf"):
+                        raise GenerationError(f"{what}: {arg!r} is reserved in generated code")
+                    rows = f.size1_in(i) if is_input else f.size1_out(i)
+                    cols = f.size2_in(i) if is_input else f.size2_out(i)
+                    if rows * cols == 0:
+                        raise GenerationError(f"{what} {arg!r} is empty ({rows} x {cols})")
+                    args.append(
+                        _Arg(
+                            arg,
+                            rows,
+                            cols,
+                            is_input,
+                            self._describe(name, arg),
+                            self._entries(arg, rows * cols),
+                        )
+                    )
+            result.append(
+                _Func(
+                    name=name,
+                    prefix=self.prefix,
+                    function=prepared,
+                    description=self.descriptions.get(
+                        name, _FUNCTION_DOC.get(name, f"Function {name}.")
+                    ),
+                    inputs=[a for a in args if a.is_input],
+                    outputs=[a for a in args if not a.is_input],
+                )
+            )
+        return result
+
+    def _describe(self, func: str, arg: str) -> str:
+        return self.descriptions.get(f"{func}.{arg}", _ARG_DOC.get(arg, arg))
+
+    def _entries(self, arg: str, numel: int) -> tuple[str, ...]:
+        attr = _ARG_ENTRY_NAMES.get(arg)
+        names = tuple(getattr(self.model, attr, ()) or ()) if attr else ()
+        return tuple(str(n) for n in names) if len(names) == numel else ()
+
+    def _dims(self) -> list[dict[str, Any]]:
+        m = self.model
+        table = [
+            ("N_JOINTS", getattr(m, "n", None), "joints n"),
+            ("N_X", getattr(m, "nx", None), "dimension of the task variable x"),
+            ("N_R", getattr(m, "nr", None), "dimension of the task variable r"),
+            ("N_FEATURES", getattr(m, "m", None), "feature points m"),
+            ("N_THETA", len(getattr(m, "theta_names", ()) or ()) or None, "base parameters p"),
+            ("N_PI", len(getattr(m, "pi_names", ()) or ()) or None, "standard inertial parameters"),
+        ]
+        return [
+            {"macro": f"{self.P}_{k}", "value": int(v), "doc": doc}
+            for k, v, doc in table
+            if isinstance(v, int) and not isinstance(v, bool)
+        ]
+
+    # -- C ----------------------------------------------------------------------------------
+    @cached_property
+    def core(self) -> tuple[bytes, bytes]:
+        """``(P_core.c, P_core.h)`` from CasADi's code generator, with our header comment."""
+        import casadi
+
+        _ = self.python_sources  # validates every operation before CasADi writes C for it
+        core = f"{self.prefix}_core"
+        opts = {
+            "casadi_real": "double",
+            "casadi_int": "int",
+            "with_header": True,
+            "with_mem": False,
+            "with_export": False,
+            "main": False,
+            "mex": False,
+            "cpp": False,
+            "verbose": True,
+            "indent": 2,
+            "prefix": core,
+        }
+        cg = casadi.CodeGenerator(f"{core}.c", opts)
+        for f in self.functions:
+            cg.add(f.function)
+        with tempfile.TemporaryDirectory(prefix="regfb-casadi-") as tmp:
+            cg.generate(tmp + os.sep)
+            c_text = Path(tmp, f"{core}.c").read_text(encoding="utf-8")
+            h_text = Path(tmp, f"{core}.h").read_text(encoding="utf-8")
+        for f in self.functions:
+            found = {
+                key: int(m.group(1))
+                for key in ("sz_arg", "sz_res", "sz_iw", "sz_w")
+                if (m := re.search(rf"#define {f.core_name}_{key.upper()} (\d+)\n", h_text))
+            }
+            f.core_sizes = found if len(found) == 4 else None
+        head = _comment_c(self.header)
+        pragma = (
+            "/* CasADi's entry points take work arguments (iw, w, mem) that not every function\n"
+            " * uses; keep -Wextra quiet about them in this file only. */\n"
+            "#if defined(__GNUC__)\n"
+            '#pragma GCC diagnostic ignored "-Wunused-parameter"\n'
+            "#endif\n"
+        )
+        return (
+            (head + "\n" + pragma + c_text).encode("utf-8"),
+            (head + "\n" + h_text).encode("utf-8"),
+        )
+
+    def _c_context(self) -> dict[str, Any]:
+        funcs = []
+        for f in self.functions:
+            funcs.append(
+                {
+                    "name": f.name,
+                    "c_name": f.c_name,
+                    "core_name": f.core_name,
+                    "macro": f.macro,
+                    "ios": f.ios,
+                    "c_doc": f.c_doc(),
+                    "c_params": f.c_params(),
+                    "c_setup": f.c_setup(),
+                    **f.sizes(),
+                }
+            )
+        theta0 = tuple(getattr(self.model, "theta_hat0", ()) or ())
+        return {
+            "header_c": _comment_c(self.header),
+            "header_sh": _comment_hash(self.header),
+            "prefix": self.prefix,
+            "P": self.P,
+            "guard": f"{self.P}_H_INCLUDED",
+            "spec_name": self.spec_name,
+            "spec_sha256": self.spec_sha256,
+            "version": self.version,
+            "dims": self._dims(),
+            "theta_hat0": ", ".join(_c_double(v) for v in theta0),
+            "functions": funcs,
+            "ex": self._example(),
+        }
+
+    def _example(self) -> dict[str, Any]:
+        ctrl = next(f for f in self.functions if f.name == "controller")
+        sim = getattr(self.model.spec, "simulation", None)
+        known = {
+            "q": tuple(getattr(sim, "q0", ()) or ()),
+            "qd": tuple(getattr(sim, "qd0", ()) or ()),
+            "theta_hat": tuple(getattr(self.model, "theta_hat0", ()) or ()),
+        }
+        decls = []
+        for a in ctrl.inputs:
+            values = known.get(a.name, ())
+            if len(values) != a.numel:
+                values = (0.0,) * a.numel
+            text = ", ".join(_c_double(v) for v in values)
+            if a.scalar:
+                decls.append(f"const double {a.name} = {text};")
+            else:
+                decls.append(f"const double {a.name}[{a.numel}] = {{{text}}};")
+        for a in ctrl.outputs:
+            decls.append(f"double {a.name}[{a.numel}];")
+        return {
+            "c_name": ctrl.c_name,
+            "decls": decls,
+            "call_args": ", ".join(a.name for a in ctrl.inputs + ctrl.outputs),
+            "outputs": [
+                {"name": a.name, "macro": f"{ctrl.macro}_{a.name.upper()}_SIZE"}
+                for a in ctrl.outputs
+            ],
+        }
+
+    @cached_property
+    def c_files(self) -> dict[str, bytes]:
+        env = template_env()
+        core_c, core_h = self.core  # first: it records the core's work sizes
+        ctx = self._c_context()
+        return {
+            f"{self.prefix}.h": env.get_template("c_header.h.j2").render(ctx).encode("utf-8"),
+            f"{self.prefix}.c": env.get_template("c_source.c.j2").render(ctx).encode("utf-8"),
+            f"{self.prefix}_core.c": core_c,
+            f"{self.prefix}_core.h": core_h,
+            "example_main.c": env.get_template("example_main.c.j2").render(ctx).encode("utf-8"),
+            "Makefile": env.get_template("Makefile.j2").render(ctx).encode("utf-8"),
+        }
+
+    # -- Python -----------------------------------------------------------------------------
+    @cached_property
+    def python_sources(self) -> dict[str, str]:
+        from .pyemit import emit_function
+
+        return {
+            f.name: emit_function(f.function, f.name, docstring=f.py_docstring())
+            for f in self.functions
+        }
+
+    def _py_common(self) -> dict[str, Any]:
+        return {
+            "header_py": _comment_hash(self.header),
+            "spec_name": json.dumps(self.spec_name),
+            "spec_sha256": json.dumps(self.spec_sha256),
+            "version": json.dumps(self.version),
+        }
+
+    @cached_property
+    def python_module(self) -> bytes:
+        from .pyemit import RUNTIME
+
+        names = [f.name for f in self.functions]
+        doc = "\n".join(
+            [
+                f'Pure-Python evaluation of the regional feedback controller "{self.spec_name}".',
+                "",
+                "Needs only the standard library (``math``); NumPy arrays are accepted as inputs.",
+                "",
+                "Calling convention: one argument per input, a number for a scalar input, else a",
+                "flat sequence in column-major order; the result is a tuple with a float per",
+                "scalar output and a list of floats per other output. Evaluation follows C/IEEE",
+                "semantics (division by zero gives inf or nan, never an exception).",
+                "",
+                "Functions: " + ", ".join(names) + ".",
+            ]
+        )
+        constants = []
+        m = self.model
+        for const, attr in (("THETA_NAMES", "theta_names"), ("PI_NAMES", "pi_names")):
+            v = tuple(getattr(m, attr, ()) or ())
+            if v:
+                constants.append((const, _py_literal(tuple(str(x) for x in v))))
+        for const, attr in (("THETA_HAT0", "theta_hat0"), ("PI_TRUE", "pi_true")):
+            v = tuple(getattr(m, attr, ()) or ())
+            if v:
+                constants.append((const, _py_literal(tuple(float(x) for x in v))))
+        ctx = {
+            **self._py_common(),
+            "module_docstring": _indent_docstring(doc, ""),
+            "runtime": RUNTIME.rstrip("\n"),
+            "all_names": _py_literal_list(
+                ["SPEC_NAME", "SPEC_SHA256", "GENERATOR_VERSION", "SIGNATURES"]
+                + [c for c, _ in constants]
+                + names
+            ),
+            "signatures": _py_block_dict({f.name: f.signature() for f in self.functions}),
+            "constants": constants,
+            "functions_source": "\n\n".join(
+                self.python_sources[n].rstrip("\n") + "\n" for n in names
+            ).rstrip("\n"),
+        }
+        text = template_env().get_template("python_module.py.j2").render(ctx)
+        return text.encode("utf-8")
+
+    @cached_property
+    def ctypes_module(self) -> bytes:
+        names = [f.name for f in self.functions]
+        doc = "\n".join(
+            [
+                f'ctypes binding of lib{self.prefix}.so ("{self.spec_name}").',
+                "",
+                f"The functions have the calling convention of the pure-Python module ``{self.prefix}``",
+                "(numbers for scalar inputs, flat column-major sequences otherwise; a tuple of",
+                "floats / lists of floats as result). Only the standard library is needed.",
+                "",
+                "Module-level functions use a library loaded on first use (see",
+                ":func:`find_library`); :func:`load` loads one from a given path. For speed, use",
+                '``load().fast("controller")``: a :class:`FastCall` with preallocated buffers.',
+            ]
+        )
+        funcs = []
+        sizes = set()
+        for f in self.functions:
+            sizes.update(a.numel for a in f.inputs if not a.scalar)
+            sizes.update(max(a.numel, 1) for a in f.outputs)
+            funcs.append(
+                {
+                    "name": f.name,
+                    "py_params": f.py_params(),
+                    "py_docstring": _indent_docstring(f.py_docstring(), "    "),
+                    "py_docstring_method": _indent_docstring(f.py_docstring(), "        "),
+                    "ct_body": f.ct_body(),
+                }
+            )
+        signatures = {
+            f.name: (
+                f.c_name,
+                tuple((a.name, a.numel) for a in f.inputs),
+                tuple((a.name, a.numel) for a in f.outputs),
+            )
+            for f in self.functions
+        }
+        ctx = {
+            **self._py_common(),
+            "module_docstring": _indent_docstring(doc, ""),
+            "all_names": _py_literal_list(
+                [
+                    "SPEC_NAME",
+                    "SPEC_SHA256",
+                    "GENERATOR_VERSION",
+                    "LIBRARY_NAME",
+                    "LIBRARY_ENV",
+                    "SIGNATURES",
+                    "FastCall",
+                    "Library",
+                    "find_library",
+                    "load",
+                ]
+                + names
+            ),
+            "library_name": json.dumps(f"lib{self.prefix}.so"),
+            "library_env": json.dumps(f"{self.P}_LIBRARY"),
+            "signatures": _py_block_dict(signatures),
+            "array_sizes": sorted(sizes),
+            "functions": funcs,
+        }
+        return template_env().get_template("python_ctypes.py.j2").render(ctx).encode("utf-8")
+
+    # -- everything -------------------------------------------------------------------------
+    def files(self) -> dict[str, bytes]:
+        import casadi
+
+        env = template_env()
+        files = dict(self.c_files)
+        files[f"{self.prefix}.py"] = self.python_module
+        files[f"{self.prefix}_ctypes.py"] = self.ctypes_module
+        files[".gitignore"] = (
+            env.get_template("gitignore.j2")
+            .render({"header_sh": _comment_hash(self.header)})
+            .encode("utf-8")
+        )
+        manifest = {
+            "generator": "regfb_codegen",
+            "generator_version": self.version,
+            "casadi_version": casadi.__version__,
+            "spec_name": self.spec_name,
+            "spec_sha256": self.spec_sha256,
+            "prefix": self.prefix,
+            "functions": {
+                f.name: {
+                    "c_symbol": f.c_name,
+                    "inputs": [[a.name, a.rows, a.cols] for a in f.inputs],
+                    "outputs": [[a.name, a.rows, a.cols] for a in f.outputs],
+                }
+                for f in self.functions
+            },
+            "files": {
+                path: {"sha256": hashlib.sha256(data).hexdigest(), "size": len(data)}
+                for path, data in sorted(files.items())
+            },
+        }
+        files["manifest.json"] = (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode(
+            "utf-8"
+        )
+        return dict(sorted(files.items()))
+
+
+def _py_literal_list(names: Sequence[str]) -> str:
+    return "[\n" + "".join(f"    {json.dumps(n)},\n" for n in names) + "]"
+
+
+# --------------------------------------------------------------------------------------------
+# public API
+
+
+def render(model: Any) -> dict[str, bytes]:
+    """Render every generated file of ``model`` in memory.
+
+    Parameters
+    ----------
+    model : Model
+        A built model (:class:`regfb_codegen.model.Model` or an object with the same
+        attributes: ``spec.name``, ``spec.sha256``, ``spec.codegen.prefix``, ``functions``).
+
+    Returns
+    -------
+    dict of str to bytes
+        Relative POSIX path -> file content, sorted by path. Pure and deterministic: the same
+        model gives byte-identical content.
+
+    Raises
+    ------
+    GenerationError
+        When the model cannot be generated (missing function, unsupported operation, names
+        that are not identifiers, ...).
+    """
+    return _Renderer(model).files()
+
+
+def default_output_dir(model: Any) -> Path:
+    """``generated/<spec name>`` relative to the current directory."""
+    return Path("generated") / str(model.spec.name)
+
+
+def _write_file(path: Path, data: bytes) -> None:
+    """Write one file (a separate function so tests can make it fail)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
+def _differences(files: Mapping[str, bytes], out_dir: Path) -> list[str]:
+    out_dir = Path(out_dir)
+    if not out_dir.is_dir():
+        return [f"missing: {path}" for path in files]
+    present: set[str] = set()
+    for root, dirs, names in os.walk(out_dir):
+        rel_root = Path(root).relative_to(out_dir)
+        if rel_root == Path("."):
+            dirs[:] = [d for d in dirs if d not in IGNORED_DIRS]
+        else:
+            dirs[:] = [d for d in dirs if d != "__pycache__"]
+        for n in names:
+            present.add((rel_root / n).as_posix())
+    diffs = []
+    for path in sorted(set(files) | present):
+        if path not in present:
+            diffs.append(f"missing: {path}")
+        elif path not in files:
+            diffs.append(f"extra: {path}")
+        elif (out_dir / path).read_bytes() != files[path]:
+            diffs.append(f"changed: {path}")
+    return diffs
+
+
+def check(model: Any, out_dir: str | os.PathLike[str] | None = None) -> list[str]:
+    """Differences between ``out_dir`` and what :func:`render` gives for ``model``.
+
+    Parameters
+    ----------
+    model : Model
+        A built model.
+    out_dir : path, optional
+        Folder to check; default :func:`default_output_dir`.
+
+    Returns
+    -------
+    list of str
+        One line per difference, sorted by path: ``"missing: <path>"``, ``"extra: <path>"`` or
+        ``"changed: <path>"``. Empty when the folder is up to date. Build products in
+        ``build/`` and ``__pycache__/`` folders are ignored.
+    """
+    out = Path(out_dir) if out_dir is not None else default_output_dir(model)
+    return _differences(render(model), out)
+
+
+def generate(model: Any, out_dir: str | os.PathLike[str] | None = None) -> Path:
+    """Write the generated files of ``model`` into ``out_dir``, atomically.
+
+    The files are rendered in memory, written into a temporary sibling folder, which is then
+    swapped into place with two renames (old folder aside, new folder in, old folder deleted).
+    If anything fails before the swap, the previous folder is left exactly as it was; a folder
+    that is already up to date is not touched at all.
+
+    Parameters
+    ----------
+    model : Model
+        A built model.
+    out_dir : path, optional
+        Target folder; default :func:`default_output_dir`. Its parent is created if needed.
+
+    Returns
+    -------
+    pathlib.Path
+        The output folder.
+
+    Raises
+    ------
+    GenerationError
+        When rendering or writing fails (the previous folder is then intact).
+    """
+    files = render(model)
+    out = Path(out_dir) if out_dir is not None else default_output_dir(model)
+    out = Path(os.path.abspath(out))
+    if out.exists() and not out.is_dir():
+        raise GenerationError(f"{out} exists and is not a folder")
+    if out.is_dir() and not _differences(files, out):
+        return out
+    parent = out.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise GenerationError(f"cannot create {parent}: {exc}") from exc
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=parent))
+    try:
+        for rel, data in files.items():
+            _write_file(tmp / rel, data)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o777 & ~umask)
+    except BaseException as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(exc, OSError):
+            raise GenerationError(f"cannot write {out}: {exc}") from exc
+        raise
+    old: Path | None = None
+    try:
+        if out.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=parent))
+            old.rmdir()
+            os.rename(out, old)
+        os.rename(tmp, out)
+    except BaseException as exc:
+        if old is not None and old.exists() and not out.exists():
+            os.rename(old, out)
+        shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(exc, OSError):
+            raise GenerationError(f"cannot replace {out}: {exc}") from exc
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+    return out
