@@ -687,12 +687,21 @@ class _Builder:
 
     def _weight(self, value: Any, p: str, name: str) -> Weight:
         c = self.c
-        m = c.mapping(value, p, ("semi_axes", "kappa"), what=" (a weight-factor region)")
+        m = c.mapping(
+            value, p, ("semi_axes", "kappa"), ("beyond_reference_region",),
+            what=" (a weight-factor region)",
+        )
+        beyond = m.get("beyond_reference_region", False)
+        if not isinstance(beyond, bool):
+            raise c.error(
+                f"{p}.beyond_reference_region", f"expected true or false, found {_describe(beyond)}"
+            )
         return Weight(
             semi_axes=c.vector(
                 m["semi_axes"], f"{p}.semi_axes", name, length=self.dim_x, why=self.why_x, gt=0
             ),
             kappa=c.number(m["kappa"], f"{p}.kappa", "kappa", gt=0, lt=1),
+            beyond_reference_region=beyond,
         )
 
     def desired_external(self, value: Any, p: str) -> DesiredExternal:
@@ -713,12 +722,13 @@ class _Builder:
         weight = self._weight(m["weight"], f"{p}.weight", "semi_axes")
         for k in range(self.dim_x):  # Eq. (47) / App. A: weight region inside reference region
             bound = kappa * a[k]
-            if weight.semi_axes[k] > bound * (1 + _CONTAIN_RTOL):
+            if weight.semi_axes[k] > bound * (1 + _CONTAIN_RTOL) and not weight.beyond_reference_region:
                 raise c.error(
                     f"{p}.weight.semi_axes[{k}]",
                     f"expected semi_axes[{k}] <= kappa * a[{k}] = {_fmt(bound)} (the weight "
                     "region must lie inside the reference region for Eq. 47), found "
-                    f"{_fmt(weight.semi_axes[k])}",
+                    f"{_fmt(weight.semi_axes[k])}; set weight.beyond_reference_region: true to "
+                    "accept it deliberately",
                 )
         return DesiredExternal(
             center=center, semi_axes=a, order=order, kappa=kappa, k_x=k_x, weight=weight
@@ -744,13 +754,14 @@ class _Builder:
         for k in range(self.dim_x):  # Eq. (47): kappa_w d >= kappa_I b
             need = kappa * b[k]
             have = weight.kappa * weight.semi_axes[k]
-            if have < need * (1 - _CONTAIN_RTOL):
+            if have < need * (1 - _CONTAIN_RTOL) and not weight.beyond_reference_region:
                 raise c.error(
                     f"{p}.weight.semi_axes[{k}]",
                     f"expected weight kappa * semi_axes[{k}] >= kappa * b[{k}] = {_fmt(need)} "
                     "(the reference region must lie inside the weight region's w = 0 part for "
                     f"Eq. 47), found {_fmt(weight.kappa)} * {_fmt(weight.semi_axes[k])} = "
-                    f"{_fmt(have)}",
+                    f"{_fmt(have)}; set weight.beyond_reference_region: true to accept it "
+                    "deliberately",
                 )
         return DesiredInternal(
             center=center, semi_axes=b, order=order, kappa=kappa, k_x=k_x, k_c=k_c, weight=weight

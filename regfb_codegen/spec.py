@@ -143,6 +143,9 @@ class Weight:
 
     semi_axes: Vec
     kappa: float
+    #: accept a weight region that reaches beyond the reference region, against Eq. (47):
+    #: the proof's V-dot <= 0 (59) then does not cover the part of the band outside it.
+    beyond_reference_region: bool = False
 
 
 @dataclass(frozen=True)
