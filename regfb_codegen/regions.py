@@ -113,12 +113,15 @@ def _smooth_step(f: ca.SX, kappa: float, order: int) -> ca.SX:
     """``{f^4 - (kappa^n - 1)^4}^4 / (kappa^n - 1)^16`` clipped to [0, 1] (Appendix A).
 
     Written branch-free: with ``u = min(0, f)`` and ``c0 = kappa^n - 1``,
-    ``max(0, c0^4 - u^4)^4 / c0^16`` is 1 where ``f >= 0``, 0 where ``f <= c0`` (the inner
+    ``(max(0, c0^4 - u^4) / c0^4)^4`` is 1 where ``f >= 0``, 0 where ``f <= c0`` (the inner
     boundary) and the polynomial of (A.2)/(A.3) in between (even power: ``(a-b)^4 = (b-a)^4``).
+    Dividing before the last power makes the value at ``f >= 0`` exactly 1 in floating point
+    (``c0^4 / c0^4``), so ``w`` is exactly 0 outside the weight region; the guard of Eq. (53)
+    in :mod:`regfb_codegen.controller` relies on it.
     """
-    c0 = kappa**order - 1.0
+    c4 = (kappa**order - 1.0) ** 4
     u = ca.fmin(0, f)
-    return ca.fmax(0, c0**4 - u**4) ** 4 / c0**16
+    return (ca.fmax(0, c4 - u**4) / c4) ** 4
 
 
 def weight_external(x: ca.SX, reg: DesiredExternal, wt: Weight | None = None) -> ca.SX:

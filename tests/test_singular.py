@@ -123,3 +123,22 @@ def _instruction_values(f, vals):
             w[o[0]] = ops[op](w[i[0]], w[i[1]] if len(i) > 1 and i[1] >= 0 else 0.0)
         seen.append(w[o[0]])
     return seen
+
+
+def test_weight_is_exactly_zero_and_one_outside_its_band(model):
+    """w = 0 exactly outside the external weight region and inside the internal one's inner
+    boundary, w = 1 exactly in between (the guard of Eq. 53 tests w > 0)."""
+    ft = model.spec.features[0]
+    ce, ke = ft.external.weight.semi_axes[0], ft.external.weight.kappa
+    di, ki = ft.internal[0].weight.semi_axes[0], ft.internal[0].weight.kappa
+    wf = model.functions["weight"]
+    rng = np.random.default_rng(9)
+    for _ in range(2000):
+        ang = rng.uniform(0, 2 * np.pi)
+        direction = np.array([np.cos(ang), np.sin(ang)])
+        outside = rng.uniform(ce, 0.75) * direction
+        middle = rng.uniform(di * 1.0000001, ke * ce * 0.9999999) * direction
+        inner = rng.uniform(0, ki * di * 0.9999999) * direction
+        assert float(wf(outside)[0]) == 0.0
+        assert float(wf(middle)[0]) == 1.0
+        assert float(wf(inner)[0]) == 0.0
