@@ -199,6 +199,19 @@ def _comment_hash(lines: Sequence[str]) -> str:
 # functions
 
 
+_COND_RE = re.compile(r"\((a\d+)\?")
+
+
+def explicit_conditions(c_text: str) -> str:
+    """Post-pass on CasADi's C: ``(a12?x:0)`` with a double ``a12`` becomes ``(a12!=0?x:0)``.
+
+    CasADi emits ``if_else_zero`` as a conditional on a ``double``, which clang's
+    ``-Wfloat-conversion`` (part of ``-Wconversion``) rejects. The comparison is what C does
+    implicitly (NaN != 0 is true, as NaN is truthy), so the result is unchanged bit for bit.
+    """
+    return _COND_RE.sub(r"(\1!=0?", c_text)
+
+
 def prepare_function(f: Any, name: str) -> Any:
     """The SX function ``f`` renamed to ``name``, with dense inputs and outputs.
 
@@ -598,6 +611,7 @@ class _Renderer:
                 if (m := re.search(rf"#define {f.core_name}_{key.upper()} (\d+)\n", h_text))
             }
             f.core_sizes = found if len(found) == 4 else None
+        c_text = explicit_conditions(c_text)
         head = _comment_c(self.header)
         pragma = (
             "/* CasADi's entry points take work arguments (iw, w, mem) that not every function\n"

@@ -71,7 +71,7 @@ def desired_potential(
     Eq. (46) when feature i has no internal region.
     """
     total = ca.SX(0)
-    for x, x_d, ft in zip(xs, xds, features):
+    for x, x_d, ft in zip(xs, xds, features, strict=True):
         p_i = task_potential(x, x_d, ft.task, N) + external_potential(x, ft.external, N)
         prod = ca.SX(1)
         offset = ca.SX(0)

@@ -408,6 +408,14 @@ def compute_metrics(t: np.ndarray, tau: np.ndarray, diagnostics: Mapping[str, np
             ``max_k |tau[k+1] - tau[k]|_inf`` between consecutive samples (in sampled mode the
             step of the zero-order hold between two control periods; in continuous mode the change
             of the continuous torque over one output period).
+        ``lyapunov_rate_mismatch``
+            ``max_k |(V[k+1] - V[k]) - (t[k+1] - t[k]) (Vdot[k] + Vdot[k+1]) / 2|``: how far the
+            measured change of V departs from the integral of the right side of (59) (trapezoid
+            rule). Meaningful in continuous mode, where it is the integration error plus any term
+            the proof of (59) assumes away (e.g. a weight region beyond the reference region,
+            Eq. 47); in sampled mode it also contains the effect of the zero-order hold.
+        ``lyapunov_rate_mismatch_at``
+            Time of that largest departure.
         ``det_B_min``
             min of ``det(I - J_x^+ A J_x)``.
         ``x_start``, ``x_end``
@@ -450,7 +458,12 @@ def compute_metrics(t: np.ndarray, tau: np.ndarray, diagnostics: Mapping[str, np
         out["lyapunov_max_increase_at"] = float(t[int(np.argmax(rel))]) if np.max(rel) > 0 \
             else None
         out["torque_max_jump"] = float(np.max(np.abs(np.diff(tau, axis=0))))
+        gap = np.abs(dV - np.diff(t) * 0.5 * (Vdot[1:] + Vdot[:-1]))
+        out["lyapunov_rate_mismatch"] = float(np.max(gap))
+        out["lyapunov_rate_mismatch_at"] = float(t[int(np.argmax(gap))])
     else:
+        out["lyapunov_rate_mismatch"] = 0.0
+        out["lyapunov_rate_mismatch_at"] = None
         out["lyapunov_max_increase"] = 0.0
         out["lyapunov_max_increase_abs"] = 0.0
         out["lyapunov_max_increase_at"] = None

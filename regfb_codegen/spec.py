@@ -12,7 +12,10 @@ The key reference is ``docs/spec.md``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal, Union
+from typing import TYPE_CHECKING, Literal, Union
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .errors import SpecError
 
 __all__ = [
     "Link",
@@ -133,7 +136,7 @@ class ExpressionRegion:
     expression: str
 
 
-ReachingRegion = Union[JointRegion, SuperellipseRegion, BoxRegion, ExpressionRegion]
+ReachingRegion = Union[JointRegion, SuperellipseRegion, BoxRegion, ExpressionRegion]  # noqa: UP007
 
 
 @dataclass(frozen=True)
@@ -292,7 +295,7 @@ class Spec:
             k = k[:cut] if cut > 0 else ""
         return None
 
-    def error(self, key: str, message: str) -> "SpecError":
+    def error(self, key: str, message: str) -> SpecError:
         """A :class:`SpecError` located at ``key`` of this spec (for checks done after loading)."""
         from .errors import SpecError
 

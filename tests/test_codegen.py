@@ -555,8 +555,7 @@ def test_make_builds_warning_free_and_example_runs(generated, model):
 
 @pytest.mark.parametrize("cc", ["gcc", "clang"])
 def test_c_compiles_with_extra_warnings(generated, cc, tmp_path):
-    if shutil.which(cc) is None:
-        pytest.skip(f"{cc} not installed")
+    assert shutil.which(cc) is not None, f"{cc} not installed (.ci/run installs it)"
     flags = "-std=c99 -Wall -Wextra -Werror -pedantic -O2 -Wconversion -Wshadow -Wstrict-prototypes"
     proc = subprocess.run(
         ["make", f"CC={cc}", f"CFLAGS={flags}", f"BUILD={tmp_path / 'build'}"],
@@ -646,3 +645,13 @@ def test_generate_rejects_bad_models(model):
     )
     with pytest.raises(GenerationError, match="prefix"):
         codegen.render(Model(**{**model.__dict__, "spec": spec}))
+
+
+def test_explicit_conditions_post_pass():
+    """The post-pass turns double conditions into comparisons and touches nothing else."""
+    from regfb_codegen.codegen import explicit_conditions
+
+    src = "  a017=(a011?a017:0);\n  a019=(!a011);\n  a1=arg[0]? arg[0][0] : 0;\n  a2=(a3<a4);\n"
+    out = explicit_conditions(src)
+    assert out == ("  a017=(a011!=0?a017:0);\n  a019=(!a011);\n  a1=arg[0]? arg[0][0] : 0;\n"
+                   "  a2=(a3<a4);\n")

@@ -247,6 +247,20 @@ def test_metrics_by_hand():
     assert m["x_start"] == [0.0, 0.0]
 
 
+def test_lyapunov_rate_mismatch():
+    """dV against the trapezoid integral of Vdot: ~0 for a consistent pair, the offset otherwise."""
+    t = np.linspace(0.0, 2.0, 2001)
+    V = np.exp(-t)
+    diag = dict(x=np.zeros((t.size, 2)), x_d=np.zeros((t.size, 2)),
+                x_d_nominal=np.zeros((t.size, 2)), V=V, Vdot=-np.exp(-t),
+                r_active=np.zeros(t.size))
+    tau = np.zeros((t.size, 2))
+    m = compute_metrics(t, tau, diag, period=1.0)
+    assert m["lyapunov_rate_mismatch"] < 1e-10  # trapezoid error h^3/12 ~ 1e-10
+    m = compute_metrics(t, tau, dict(diag, Vdot=-np.exp(-t) + 0.1), period=1.0)
+    assert m["lyapunov_rate_mismatch"] == pytest.approx(0.1 * 1e-3, rel=1e-6)
+
+
 def test_metrics_edge_cases():
     t, tau, diag = _synthetic()
     diag = dict(diag, V=np.linspace(5, 1, 11), r_active=np.ones(11))
@@ -442,12 +456,9 @@ def test_png_written_and_deterministic(tracked, trk, tmp_path):
 # The real Sec. 5.1 model
 # --------------------------------------------------------------------------------------------------
 def _build_51():
-    try:
-        from regfb_codegen import build, load_spec
+    from regfb_codegen import build, load_spec
 
-        return build(load_spec(SPEC_51))
-    except ImportError as exc:  # pragma: no cover - until the model builder exists
-        pytest.skip(f"regfb_codegen.build not available: {exc}")
+    return build(load_spec(SPEC_51))
 
 
 @pytest.fixture(scope="module")
@@ -480,12 +491,7 @@ def test_51_sampled_matches_continuous_and_backends(model51):
                                                                abs=2e-3)
     gen = os.path.join(ROOT, "generated", model51.name)
     for kind in ("python", "c"):
-        try:
-            other = simulate(model51, backend=kind, mode="sampled", duration=1.0, generated_dir=gen)
-        except Exception as exc:  # pragma: no cover - no compiler / generated code yet
-            if kind == "c" and isinstance(exc, (OSError, RuntimeError)):
-                pytest.skip(f"C backend unavailable: {exc}")
-            raise
+        other = simulate(model51, backend=kind, mode="sampled", duration=1.0, generated_dir=gen)
         assert other.backend == kind
         np.testing.assert_allclose(other.tau, samp.tau[:1001], rtol=1e-12, atol=1e-15)
         np.testing.assert_allclose(other.q, samp.q[:1001], rtol=1e-12, atol=1e-14)
