@@ -45,6 +45,7 @@ from .spec import (
     TaskVariable,
     Trajectory,
     Weight,
+    nearest_line,
 )
 
 #: Metrics of :func:`regfb_codegen.simulation.simulate` that ``simulation.checks`` may bound
@@ -238,13 +239,8 @@ class _Checker:
     # -- location -------------------------------------------------------------------------
     def line(self, path: str) -> int:
         """Line of ``path`` or of its nearest enclosing key (the document start for the root)."""
-        k = path
-        while k:
-            if k in self.lines:
-                return self.lines[k]
-            cut = max(k.rfind("."), k.rfind("["))
-            k = k[:cut] if cut > 0 else ""
-        return self.root_line
+        found = nearest_line(self.lines, path)
+        return self.root_line if found is None else found
 
     def error(self, path: str, message: str) -> SpecError:
         return SpecError(message, file=self.file, line=self.line(path), key=path or None)

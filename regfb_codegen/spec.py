@@ -287,19 +287,25 @@ class Spec:
 
     def line_of(self, key: str) -> int | None:
         """Line of key path ``key`` (or of its nearest enclosing key) in the spec file."""
-        k = key
-        while k:
-            if k in self.lines:
-                return self.lines[k]
-            cut = max(k.rfind("."), k.rfind("["))
-            k = k[:cut] if cut > 0 else ""
-        return None
+        return nearest_line(self.lines, key)
 
     def error(self, key: str, message: str) -> SpecError:
         """A :class:`SpecError` located at ``key`` of this spec (for checks done after loading)."""
         from .errors import SpecError
 
         return SpecError(message, file=self.file or None, line=self.line_of(key), key=key)
+
+
+def nearest_line(lines: dict[str, int], key: str) -> int | None:
+    """Line of key path ``key`` in ``lines``, or of its nearest enclosing key path
+    (``a.b[2].c`` -> ``a.b[2]`` -> ``a.b`` -> ``a``); ``None`` if none is recorded."""
+    k = key
+    while k:
+        if k in lines:
+            return lines[k]
+        cut = max(k.rfind("."), k.rfind("["))
+        k = k[:cut] if cut > 0 else ""
+    return None
 
 
 def load_spec(path: str) -> Spec:  # implemented below by the loader section
