@@ -22,6 +22,7 @@ and ``dtheta/dt`` equal the paper's values wherever the paper's formula is defin
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -171,18 +172,6 @@ def build(spec: Spec) -> Model:
     PD_q, dex_q = f_pot_x(x_q, xd_q)
     PR_q, der_q = f_pot_r(r_q)
 
-    # ---- reference velocity, Eq. (53), with the guarded pseudo-inverse (module docstring)
-    active = ca.mmax(w_q) > 0
-    G = ca.mtimes(Jx_q, Jx_q.T)
-    G_safe = ca.if_else(active, G, ca.SX.eye(nx))
-    Jp = ca.mtimes(Jx_q.T, small_inverse(G_safe))
-    B = ca.SX.eye(n) - ca.mtimes([Jp, A_q, Jx_q])
-    rhs = ca.mtimes(Jp, xdf_q) - ax * ca.mtimes(Jx_q.T, dex_q) - ar * ca.mtimes(Jr_q.T, der_q)
-    qd_r = ca.mtimes(small_inverse(B), rhs)
-    qdd_r = ca.mtimes(ca.jacobian(qd_r, q), qd) + ca.jacobian(qd_r, t)
-    f_qd_ref = ca.Function("qd_ref", [q, t], [qd_r], ["q", "t"], ["qd_r"])
-    f_qdd_ref = ca.Function("qdd_ref", [q, qd, t], [qdd_r], ["q", "qd", "t"], ["qdd_r"])
-
     # ---- dynamics and regressor, Eqs. (1)-(2)
     if robot.kind != "planar":  # pragma: no cover - the loader admits planar only
         raise spec.error("robot.kind", "only planar chains are supported")
@@ -203,18 +192,47 @@ def build(spec: Spec) -> Model:
         "plant", [dyn.q, dyn.qd, tau_in, dyn.pi], [qdd], ["q", "qd", "tau", "pi"], ["qdd"]
     )
 
-    # ---- control law (54) and adaptation law (55)
+    # ---- reference velocity, Eq. (53), with the guarded pseudo-inverse (module docstring)
+    active = ca.mmax(w_q) > 0
+    G = ca.mtimes(Jx_q, Jx_q.T)
+    G_safe = ca.if_else(active, G, ca.SX.eye(nx))
+    Jp = ca.mtimes(Jx_q.T, small_inverse(G_safe))
+    B = ca.SX.eye(n) - ca.mtimes([Jp, A_q, Jx_q])
+    B_inv = small_inverse(B)
     th_hat = ca.SX.sym("theta_hat", p)
     Ld = _diag(spec.adaptation.L_d, p, spec, "adaptation.L_d")
-    s = qd - qd_r
-    Y = f_reg(q, qd, qd_r, qdd_r)
-    v = ax * ca.mtimes(Jx_q.T, dex_q) + ar * ca.mtimes(Jr_q.T, der_q)
-    tau = -ca.mtimes(B.T, kp * v) - ca.mtimes(Ks, s) + ca.mtimes(Y, th_hat)
-    th_dot = -ca.mtimes([Ld, Y.T, s])
+
+    def law(kp_: Any, ax_: Any, ar_: Any, Ks_: Any, Ld_: Any) -> tuple[ca.SX, ...]:
+        """Eqs. (53)-(55) for given gains (numbers, or symbols for the tunable controller)."""
+        rhs = ca.mtimes(Jp, xdf_q) - ax_ * ca.mtimes(Jx_q.T, dex_q) - ar_ * ca.mtimes(Jr_q.T, der_q)
+        qd_r_ = ca.mtimes(B_inv, rhs)
+        qdd_r_ = ca.mtimes(ca.jacobian(qd_r_, q), qd) + ca.jacobian(qd_r_, t)
+        s_ = qd - qd_r_
+        Y_ = f_reg(q, qd, qd_r_, qdd_r_)
+        v_ = ax_ * ca.mtimes(Jx_q.T, dex_q) + ar_ * ca.mtimes(Jr_q.T, der_q)
+        tau_ = -ca.mtimes(B.T, kp_ * v_) - ca.mtimes(Ks_, s_) + ca.mtimes(Y_, th_hat)  # (54)
+        th_dot_ = -ca.mtimes([Ld_, Y_.T, s_])  # (55)
+        return qd_r_, qdd_r_, s_, v_, tau_, th_dot_
+
+    qd_r, qdd_r, s, v, tau, th_dot = law(kp, ax, ar, Ks, Ld)
+    f_qd_ref = ca.Function("qd_ref", [q, t], [qd_r], ["q", "t"], ["qd_r"])
+    f_qdd_ref = ca.Function("qdd_ref", [q, qd, t], [qdd_r], ["q", "qd", "t"], ["qdd_r"])
     f_ctl = ca.Function(
         "controller", [q, qd, t, th_hat], [tau, th_dot], ["q", "qd", "t", "theta_hat"],
         ["tau", "theta_hat_dot"],
     )
+    # the same law with the controller gains as an input (codegen.gains: runtime)
+    gain_names = ("k_p", "alpha_x", "alpha_r", *[f"K_s[{i}]" for i in range(n)],
+                  *[f"L_d[{i}]" for i in range(p)])
+    gains_sym = ca.SX.sym("gains", len(gain_names))
+    *_, tau_g, th_dot_g = law(gains_sym[0], gains_sym[1], gains_sym[2],
+                              ca.diag(gains_sym[3:3 + n]), ca.diag(gains_sym[3 + n:]))
+    f_ctl_tunable = ca.Function(
+        "controller_tunable", [q, qd, t, th_hat, gains_sym], [tau_g, th_dot_g],
+        ["q", "qd", "t", "theta_hat", "gains"], ["tau", "theta_hat_dot"],
+    )
+    gains_value = (kp, ax, ar, *[float(Ks[i, i]) for i in range(n)],
+                   *[float(Ld[i, i]) for i in range(p)])
 
     # ---- Lyapunov function (58) and the right side of (59)
     th = ca.SX.sym("theta", p)
@@ -244,7 +262,7 @@ def build(spec: Spec) -> Model:
     functions = {
         f.name(): f
         for f in (f_ctl, f_diag, f_plant, f_kin, f_pot_r, f_pot_x, f_weight, f_desired,
-                  f_qd_ref, f_qdd_ref, f_reg, f_dyn, f_lyap)
+                  f_qd_ref, f_qdd_ref, f_reg, f_dyn, f_lyap, f_ctl_tunable)
     }
 
     pi_nom = standard_parameters(robot.links)
@@ -272,4 +290,6 @@ def build(spec: Spec) -> Model:
         pi_true=tuple(float(v) for v in pi_true),
         theta_true=tuple(float(v) for v in K @ pi_true),
         functions=functions,
+        gain_names=gain_names,
+        gains=tuple(float(g) for g in gains_value),
     )

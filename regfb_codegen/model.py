@@ -26,6 +26,8 @@ regressor      q[n], qd[n], qd_r[n], qdd_r[n]         Y[n x p]                  
 dynamics       q[n], qd[n], pi[ns]                    M[n x n], C[n x n], g[n]          (1)
 lyapunov       q[n], qd[n], t[1], theta_hat[p],       V[1], Vdot[1]                     (58), (59)
                theta[p]
+controller_    q[n], qd[n], t[1], theta_hat[p],       tau[n], theta_hat_dot[p]  (54), (55) with the
+tunable        gains[3+n+p]                                                     gains as an input
 ============== ===================================== =============================================
 
 ``Vdot`` is the right side of (59): ``-s' K_s s - k_p |alpha_x J_x' de_x + alpha_r J_r' de_r|^2``.
@@ -74,6 +76,9 @@ class Model:
         ``base_matrix @ pi_true``.
     functions : Mapping[str, casadi.Function]
         The named functions of the table above.
+    gain_names, gains : tuple
+        Names and spec values of the input ``gains`` of ``controller_tunable``:
+        ``k_p, alpha_x, alpha_r, K_s[0..n-1], L_d[0..p-1]``.
     """
 
     spec: Spec
@@ -88,6 +93,8 @@ class Model:
     pi_true: tuple[float, ...]
     theta_true: tuple[float, ...]
     functions: Mapping[str, casadi.Function] = field(repr=False)
+    gain_names: tuple[str, ...] = ()
+    gains: tuple[float, ...] = ()
 
     @property
     def name(self) -> str:
