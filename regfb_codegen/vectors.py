@@ -1,0 +1,188 @@
+"""Golden test vectors: inputs and outputs of the symbolic model, written as C arrays.
+
+The vectors are computed from the CasADi functions (the reference) at
+
+- random states across the workspace (:func:`regfb_codegen.testing.sample_inputs`),
+- the exact singular configurations (:func:`regfb_codegen.testing.singular_configurations`),
+- region-boundary states: joint angles on the boundary of every joint region (Eqs. 7-8), tip
+  positions on every x-region, reference-region and weight-region boundary (planar 2-link arms,
+  by inverse kinematics), and the tip exactly on x_d (where the task boundary switches, Eq. 27),
+
+plus a firmware step sequence (``init`` then ``step`` at the control rate) computed in Python with
+the same update of theta_hat as the generated ``step``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .model import Model
+from .spec import JointRegion
+from .testing import sample_inputs, singular_configurations
+
+__all__ = ["VectorSet", "boundary_configurations", "golden_vectors", "step_sequence", "c_array"]
+
+
+@dataclass(frozen=True)
+class VectorSet:
+    """Inputs and reference outputs of one function: arrays (count, size) by argument name."""
+
+    function: str
+    inputs: tuple[tuple[str, np.ndarray], ...]
+    outputs: tuple[tuple[str, np.ndarray], ...]
+
+    @property
+    def count(self) -> int:
+        return int(self.inputs[0][1].shape[0])
+
+
+def _ik_planar2(l1: float, l2: float, radius: float, q1: float, elbow: float) -> np.ndarray | None:
+    c2 = (radius * radius - l1 * l1 - l2 * l2) / (2 * l1 * l2)
+    if not -1.0 <= c2 <= 1.0:
+        return None
+    return np.array([q1, elbow * math.acos(c2)])
+
+
+def boundary_configurations(model: Model, per_boundary: int = 4, seed: int = 2) -> np.ndarray:
+    """Joint configurations on region boundaries (see the module docstring)."""
+    rng = np.random.default_rng(seed)
+    spec = model.spec
+    n = model.n
+    out: list[np.ndarray] = []
+    for reg in spec.reaching:
+        if isinstance(reg, JointRegion) and spec.r.kind == "joint":
+            for edge in (reg.center - reg.half_width, reg.center + reg.half_width):
+                for _ in range(per_boundary):
+                    q = rng.uniform(-np.pi, np.pi, n)
+                    q[reg.joint - 1] = edge
+                    out.append(q)
+    if n == 2 and spec.x.kind == "cartesian" and spec.x.tool == (0.0, 0.0):
+        l1, l2 = (lk.length for lk in spec.robot.links)
+        radii: list[float] = []
+        for ft in spec.features:
+            e = ft.external
+            if len(set(e.semi_axes)) == 1 and tuple(e.center) == (0.0, 0.0):
+                a, c = e.semi_axes[0], e.weight.semi_axes[0]
+                radii += [a, e.kappa * a, c, e.weight.kappa * c]
+            for i in ft.internal:
+                if len(set(i.semi_axes)) == 1 and tuple(i.center) == (0.0, 0.0):
+                    b, d = i.semi_axes[0], i.weight.semi_axes[0]
+                    radii += [b, i.kappa * b, d, i.weight.kappa * d]
+        for radius in radii:
+            for _ in range(per_boundary):
+                q = _ik_planar2(l1, l2, radius, rng.uniform(-np.pi, np.pi), rng.choice([-1.0, 1.0]))
+                if q is not None:
+                    out.append(q)
+    return np.array(out).reshape(-1, n)
+
+
+def _on_desired(model: Model, count: int = 8) -> tuple[np.ndarray, np.ndarray] | None:
+    """States with the tip on the nominal desired point x_dn(t) (planar 2-link arms)."""
+    spec = model.spec
+    if model.n != 2 or spec.x.kind != "cartesian" or spec.x.tool != (0.0, 0.0):
+        return None
+    l1, l2 = (lk.length for lk in spec.robot.links)
+    period = spec.features[0].trajectory.period
+    des = model.functions["desired"]
+    qs, ts = [], []
+    for k in range(count):
+        t = period * k / count
+        target = np.array(des([0.0, 0.0], t)[1]).ravel()  # x_d_nominal does not depend on x
+        q = _ik_planar2(l1, l2, float(np.hypot(*target)), 0.0, 1.0)
+        if q is None:
+            continue
+        # rotate q1 so that the tip is at the target's angle
+        tip_angle = math.atan2(l2 * math.sin(q[1]), l1 + l2 * math.cos(q[1]))
+        q[0] = math.atan2(target[1], target[0]) - tip_angle
+        qs.append(q)
+        ts.append(t)
+    return (np.array(qs), np.array(ts)) if qs else None
+
+
+def _outputs(model: Model, function: str, inputs: Sequence[np.ndarray]) -> list[np.ndarray]:
+    f = model.functions[function]
+    count = inputs[0].shape[0]
+    res = f.map(count)(*[v.T for v in inputs])
+    res = res if isinstance(res, (list, tuple)) else [res]
+    outs = []
+    for k, r in enumerate(res):
+        rows, cols = f.size1_out(k), f.size2_out(k)
+        arr = np.array(r).reshape(rows, count, cols).transpose(1, 2, 0).reshape(count, rows * cols)
+        outs.append(arr)
+    return outs
+
+
+def golden_vectors(model: Model, functions: Sequence[str], random_count: int = 200,
+                   seed: int = 11) -> list[VectorSet]:
+    """Vectors for each function: random, singular and region-boundary states."""
+    sets = []
+    special = np.vstack([singular_configurations(model, per_config=4),
+                         boundary_configurations(model)])
+    for name in functions:
+        f = model.functions[name]
+        rnd = sample_inputs(model, name, random_count, seed)
+        if "q" in f.name_in():
+            spc = sample_inputs(model, name, special.shape[0], seed + 1, q=special)
+            ins = [np.vstack([a, b]) for a, b in zip(rnd, spc, strict=True)]
+        else:
+            ins = rnd
+        on_xd = _on_desired(model) if {"q", "t"} <= set(f.name_in()) else None
+        if on_xd is not None:  # the tip on x_d: the switch of the task boundary, Eq. (27)
+            qs, ts = on_xd
+            extra = sample_inputs(model, name, qs.shape[0], seed + 2, q=qs)
+            extra[f.name_in().index("t")] = ts.reshape(-1, 1)
+            ins = [np.vstack([a, b]) for a, b in zip(ins, extra, strict=True)]
+        outs = _outputs(model, name, ins)
+        keep = np.all([np.all(np.isfinite(o), axis=1) for o in outs], axis=0)
+        sets.append(VectorSet(
+            function=name,
+            inputs=tuple(zip(f.name_in(), [a[keep] for a in ins], strict=True)),
+            outputs=tuple(zip(f.name_out(), [o[keep] for o in outs], strict=True)),
+        ))
+    return sets
+
+
+def step_sequence(model: Model, steps: int, rate_hz: float, integrator: str,
+                  seed: int = 5) -> dict[str, np.ndarray]:
+    """A firmware step sequence: inputs (q, qd) per step and the expected tau and theta_hat.
+
+    ``theta_hat`` starts at theta(0); at step k the controller is evaluated at ``t_k = k T`` and
+    theta_hat is advanced by explicit Euler, ``th += T dth_k``, or the trapezoidal rule,
+    ``th += T/2 (dth_k + dth_{k-1})`` (Euler at the first step).
+    """
+    rng = np.random.default_rng(seed)
+    T = 1.0 / rate_hz
+    ctl = model.functions["controller"]
+    q = np.array(model.spec.simulation.q0, dtype=float)
+    qs, qds, taus, ths = [], [], [], []
+    th = np.array(model.theta_hat0, dtype=float)
+    prev = None
+    for k in range(steps):
+        qk = q + 0.05 * np.sin(0.3 * k + np.arange(model.n)) + 1e-3 * rng.standard_normal(model.n)
+        qdk = 0.2 * np.cos(0.2 * k + np.arange(model.n))
+        tau, dth = (np.array(v).ravel() for v in ctl(qk, qdk, k * T, th))
+        if integrator == "trapezoidal" and prev is not None:
+            th = th + 0.5 * T * (dth + prev)
+        else:
+            th = th + T * dth
+        prev = dth
+        qs.append(qk)
+        qds.append(qdk)
+        taus.append(tau)
+        ths.append(th.copy())
+    return {"q": np.array(qs), "qd": np.array(qds), "tau": np.array(taus),
+            "theta_hat": np.array(ths)}
+
+
+def c_array(name: str, values: np.ndarray) -> str:
+    """``static const double name[count][size] = {...};`` with round-trip literals."""
+    values = np.atleast_2d(np.asarray(values, dtype=float))
+    rows = []
+    for row in values:
+        rows.append("  {" + ", ".join(repr(float(v)) for v in row) + "}")
+    return (f"static const double {name}[{values.shape[0]}][{values.shape[1]}] = {{\n"
+            + ",\n".join(rows) + "\n};\n")
