@@ -8,9 +8,11 @@ Files (``P`` = ``spec.codegen.prefix``), for the functions of
 :data:`regfb_codegen.model.GENERATED_FUNCTIONS`:
 
 =================== ===========================================================================
-``P.h``, ``P.c``    firmware-facing C99 API: ``int P_controller(const double q[2], ...,
-                    double tau[2], ...)`` (scalar inputs by value), no heap, reentrant
-``P_core.c/.h``     the CasADi-generated core (CasADi calling convention, internal)
+``P.h``, ``P.c``    firmware-facing C99 API: ``int32_t P_controller(const P_real q[2], ...,
+                    P_real tau[2], ...)`` (scalar inputs by value), no heap, reentrant
+``P_core.c/.h``     the core, printed by :mod:`regfb_codegen.cemit` from CasADi's instruction
+                    lists (one source for double and float: ``-DP_SINGLE_PRECISION`` makes
+                    ``P_real`` float; the spec's ``codegen.real`` sets the default), internal
 ``example_main.c``  evaluates ``P_controller`` once and prints its outputs
 ``Makefile``        ``build/libP.a``, ``build/libP.so`` and ``build/example`` with
                     ``gcc -std=c99 -Wall -Wextra -Werror -pedantic -O2``
@@ -38,7 +40,7 @@ import shutil
 import tempfile
 import textwrap
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -199,19 +201,6 @@ def _comment_hash(lines: Sequence[str]) -> str:
 # functions
 
 
-_COND_RE = re.compile(r"\((a\d+)\?")
-
-
-def explicit_conditions(c_text: str) -> str:
-    """Post-pass on CasADi's C: ``(a12?x:0)`` with a double ``a12`` becomes ``(a12!=0?x:0)``.
-
-    CasADi emits ``if_else_zero`` as a conditional on a ``double``, which clang's
-    ``-Wfloat-conversion`` (part of ``-Wconversion``) rejects. The comparison is what C does
-    implicitly (NaN != 0 is true, as NaN is truthy), so the result is unchanged bit for bit.
-    """
-    return _COND_RE.sub(r"(\1!=0?", c_text)
-
-
 def prepare_function(f: Any, name: str) -> Any:
     """The SX function ``f`` renamed to ``name``, with dense inputs and outputs.
 
@@ -276,12 +265,12 @@ class _Arg:
             return f"{self.numel}"
         return f"{self.rows} x {self.cols}, column-major"
 
-    def c_param(self) -> str:
+    def c_param(self, real: str = "double") -> str:
         if self.is_input:
             return (
-                f"double {self.name}" if self.scalar else f"const double {self.name}[{self.numel}]"
+                f"{real} {self.name}" if self.scalar else f"const {real} {self.name}[{self.numel}]"
             )
-        return f"double {self.name}[{self.numel}]"
+        return f"{real} {self.name}[{self.numel}]"
 
     def c_label(self) -> str:
         return self.name if (self.scalar and self.is_input) else f"{self.name}[{self.numel}]"
@@ -302,7 +291,6 @@ class _Func:
     description: str
     inputs: list[_Arg]
     outputs: list[_Arg]
-    core_sizes: dict[str, int] | None = field(default=None, repr=False)
 
     @property
     def c_name(self) -> str:
@@ -324,28 +312,17 @@ class _Func:
         ]
 
     def sizes(self) -> dict[str, int]:
-        """Work sizes of the wrapper's local arrays (each at least 1: C has no empty arrays).
-
-        The sizes the generated core reports (``<core>_SZ_*`` of its header) when known:
-        for SX functions CasADi's C keeps intermediates in local variables, so its ``sz_w``
-        is 0 while ``f.sz_w()`` counts the registers of CasADi's virtual machine (hundreds of
-        doubles of stack saved on the firmware). Otherwise ``f.sz_arg()`` ... ``f.sz_w()``.
-        """
-        f = self.function
-        known = self.core_sizes or {}
-        sizes = {
-            "sz_arg": known.get("sz_arg", int(f.sz_arg())),
-            "sz_res": known.get("sz_res", int(f.sz_res())),
-            "sz_iw": known.get("sz_iw", int(f.sz_iw())),
-            "sz_w": known.get("sz_w", int(f.sz_w())),
-        }
-        sizes["sz_arg"] = max(sizes["sz_arg"], len(self.inputs))
-        sizes["sz_res"] = max(sizes["sz_res"], len(self.outputs))
-        return {k: max(v, 1) for k, v in sizes.items()}
+        """``{"sz_w": n}``: the reals of the core's local work array (CasADi's ``f.sz_w()``,
+        the registers of its virtual machine, whose indices the core keeps; at least 1)."""
+        return {"sz_w": max(int(self.function.sz_w()), 1)}
 
     # C ------------------------------------------------------------------------------------
+    @property
+    def real(self) -> str:
+        return f"{self.prefix}_real"
+
     def c_params(self) -> str:
-        params = [a.c_param() for a in self.inputs + self.outputs]
+        params = [a.c_param(self.real) for a in self.inputs + self.outputs]
         one_line = ", ".join(params)
         if len(one_line) + len(self.c_name) < 90:
             return one_line
@@ -369,23 +346,17 @@ class _Func:
                     lines.append(f"  {''.ljust(width)}  [{k}] {entry}")
         lines += [
             "",
-            "Returns 0 on success. Work arrays on the stack: "
-            f"{sz['sz_w']} double, {sz['sz_iw']} int, {sz['sz_arg'] + sz['sz_res']} pointer.",
+            "Returns 0 (it cannot fail).",
+            f"Work memory: {sz['sz_w']} {self.real} on the stack (in {self.core_name}), no heap.",
         ]
         return _comment_c(lines).replace("/*\n", "/**\n", 1)
 
-    def c_setup(self) -> list[str]:
-        sz = self.sizes()
-        lines = []
-        for i, a in enumerate(self.inputs):
-            lines.append(f"arg_[{i}] = {'&' if a.scalar else ''}{a.name};")
-        for i in range(len(self.inputs), sz["sz_arg"]):
-            lines.append(f"arg_[{i}] = 0;")
-        for i, a in enumerate(self.outputs):
-            lines.append(f"res_[{i}] = {a.name};")
-        for i in range(len(self.outputs), sz["sz_res"]):
-            lines.append(f"res_[{i}] = 0;")
-        return lines
+    def core_args(self) -> str:
+        """Arguments of the call to the core: scalar inputs by address, arrays as they are."""
+        return ", ".join(
+            f"&{a.name}" if (a.scalar and a.is_input) else a.name
+            for a in self.inputs + self.outputs
+        )
 
     # Python -------------------------------------------------------------------------------
     def py_params(self) -> str:
@@ -577,53 +548,34 @@ class _Renderer:
         ]
 
     # -- C ----------------------------------------------------------------------------------
+    @property
+    def real(self) -> str:
+        """Default precision of the generated C: the spec's ``codegen.real`` (``double``)."""
+        real = str(getattr(self.model.spec.codegen, "real", "double") or "double")
+        if real not in ("double", "float"):
+            raise GenerationError(f"codegen.real {real!r} is not 'double' or 'float'")
+        return real
+
     @cached_property
     def core(self) -> tuple[bytes, bytes]:
-        """``(P_core.c, P_core.h)`` from CasADi's code generator, with our header comment."""
-        import casadi
+        """``(P_core.c, P_core.h)`` printed by :func:`regfb_codegen.cemit.emit`."""
+        from .cemit import emit
 
-        _ = self.python_sources  # validates every operation before CasADi writes C for it
-        core = f"{self.prefix}_core"
-        opts = {
-            "casadi_real": "double",
-            "casadi_int": "int",
-            "with_header": True,
-            "with_mem": False,
-            "with_export": False,
-            "main": False,
-            "mex": False,
-            "cpp": False,
-            "verbose": True,
-            "indent": 2,
-            "prefix": core,
-        }
-        cg = casadi.CodeGenerator(f"{core}.c", opts)
-        for f in self.functions:
-            cg.add(f.function)
-        with tempfile.TemporaryDirectory(prefix="regfb-casadi-") as tmp:
-            cg.generate(tmp + os.sep)
-            c_text = Path(tmp, f"{core}.c").read_text(encoding="utf-8")
-            h_text = Path(tmp, f"{core}.h").read_text(encoding="utf-8")
-        for f in self.functions:
-            found = {
-                key: int(m.group(1))
-                for key in ("sz_arg", "sz_res", "sz_iw", "sz_w")
-                if (m := re.search(rf"#define {f.core_name}_{key.upper()} (\d+)\n", h_text))
-            }
-            f.core_sizes = found if len(found) == 4 else None
-        c_text = explicit_conditions(c_text)
-        head = _comment_c(self.header)
-        pragma = (
-            "/* CasADi's entry points take work arguments (iw, w, mem) that not every function\n"
-            " * uses; keep -Wextra quiet about them in this file only. */\n"
-            "#if defined(__GNUC__)\n"
-            '#pragma GCC diagnostic ignored "-Wunused-parameter"\n'
-            "#endif\n"
+        c_text, h_text = emit(
+            {f.core_name: f.function for f in self.functions},
+            prefix=self.prefix,
+            header_name=f"{self.prefix}_core.h",
+            head_comment=_comment_c(self.header),
+            real=self.real,
+            descriptions={f.core_name: f.description for f in self.functions},
         )
-        return (
-            (head + "\n" + pragma + c_text).encode("utf-8"),
-            (head + "\n" + h_text).encode("utf-8"),
-        )
+        return c_text.encode("utf-8"), h_text.encode("utf-8")
+
+    def _c_real(self, value: float) -> str:
+        """A finite constant as ``P_REAL_C(double, float)`` (see :mod:`regfb_codegen.cemit`)."""
+        from .cemit import real_literal
+
+        return real_literal(float(_c_double(value)), self.prefix)
 
     def _c_context(self) -> dict[str, Any]:
         funcs = []
@@ -637,7 +589,7 @@ class _Renderer:
                     "ios": f.ios,
                     "c_doc": f.c_doc(),
                     "c_params": f.c_params(),
-                    "c_setup": f.c_setup(),
+                    "core_args": f.core_args(),
                     **f.sizes(),
                 }
             )
@@ -651,8 +603,10 @@ class _Renderer:
             "spec_name": self.spec_name,
             "spec_sha256": self.spec_sha256,
             "version": self.version,
+            "real": f"{self.prefix}_real",
+            "default_real": self.real,
             "dims": self._dims(),
-            "theta_hat0": ", ".join(_c_double(v) for v in theta0),
+            "theta_hat0": ", ".join(self._c_real(v) for v in theta0),
             "functions": funcs,
             "ex": self._example(),
         }
@@ -670,13 +624,14 @@ class _Renderer:
             values = known.get(a.name, ())
             if len(values) != a.numel:
                 values = (0.0,) * a.numel
-            text = ", ".join(_c_double(v) for v in values)
+            text = ", ".join(self._c_real(v) for v in values)
+            real = ctrl.real
             if a.scalar:
-                decls.append(f"const double {a.name} = {text};")
+                decls.append(f"const {real} {a.name} = {text};")
             else:
-                decls.append(f"const double {a.name}[{a.numel}] = {{{text}}};")
+                decls.append(f"const {real} {a.name}[{a.numel}] = {{{text}}};")
         for a in ctrl.outputs:
-            decls.append(f"double {a.name}[{a.numel}];")
+            decls.append(f"{ctrl.real} {a.name}[{a.numel}];")
         return {
             "c_name": ctrl.c_name,
             "decls": decls,
@@ -690,7 +645,7 @@ class _Renderer:
     @cached_property
     def c_files(self) -> dict[str, bytes]:
         env = template_env()
-        core_c, core_h = self.core  # first: it records the core's work sizes
+        core_c, core_h = self.core
         ctx = self._c_context()
         return {
             f"{self.prefix}.h": env.get_template("c_header.h.j2").render(ctx).encode("utf-8"),

@@ -34,7 +34,8 @@ by an ulp). Each function has two bodies:
 
 C semantics reproduced: ``sign(x)`` is ``-1`` for ``x < 0``, ``1`` for ``x > 0`` and ``x`` itself
 otherwise (so ``sign(-0.0) = -0.0``, ``sign(nan) = nan``); ``fmin``/``fmax`` ignore a NaN operand
-and return the second operand on ties (glibc: ``fmin(-0.0, 0.0) = 0.0``); comparisons and logical
+and return the first operand on ties, as CasADi's own evaluation does (``fmin(-0.0, 0.0) = -0.0``,
+``fmin(0.0, -0.0) = 0.0``); comparisons and logical
 operators return ``1.0``/``0.0`` with C truthiness (NaN is true); ``if_else_zero(c, x)`` is
 ``x if c else 0.0`` (so ``0 * inf`` never appears); ``pow`` is C ``pow``; floats are written with
 :func:`repr` (shortest round-trip form) so constants are exact.
@@ -259,8 +260,8 @@ _FAST_TEMPLATES: dict[str, str] = {
     "HYPOT": "_hypot({0}, {1})",
     "ERF": "_erf({0})",
     "SIGN": "(-1.0 if {0} < 0.0 else (1.0 if {0} > 0.0 else {0}))",
-    "FMIN": "({0} if ({0} < {1} or {1} != {1}) else {1})",
-    "FMAX": "({0} if ({0} > {1} or {1} != {1}) else {1})",
+    "FMIN": "({0} if ({0} <= {1} or {1} != {1}) else {1})",
+    "FMAX": "({0} if ({0} >= {1} or {1} != {1}) else {1})",
     "IF_ELSE_ZERO": "({1} if {0} else 0.0)",
     "LT": "(1.0 if {0} < {1} else 0.0)",
     "LE": "(1.0 if {0} <= {1} else 0.0)",

@@ -485,10 +485,13 @@ def test_c_api_signatures(model):
     header = codegen.render(model)["fakefb.h"].decode()
     flat = re.sub(r"\s+", " ", header)
     assert (
-        "int fakefb_controller( const double q[2], const double qd[2], double t, "
-        "const double theta_hat[4], double tau[2], double theta_hat_dot[4]);" in flat
+        "int32_t fakefb_controller( const fakefb_real q[2], const fakefb_real qd[2], "
+        "fakefb_real t, const fakefb_real theta_hat[4], fakefb_real tau[2], "
+        "fakefb_real theta_hat_dot[4]);" in flat
     )
     assert "casadi" not in header.lower()
+    assert '#include "fakefb_core.h"' in header  # fakefb_real: double unless -D..._SINGLE_...
+    assert "typedef double fakefb_real;" in codegen.render(model)["fakefb_core.h"].decode()
     for name in ("q[2]", "theta_hat[4]", "tau[2]", "theta_hat_dot[4]", "m2 l1 lc2"):
         assert name in header
     source = (
@@ -647,11 +650,19 @@ def test_generate_rejects_bad_models(model):
         codegen.render(Model(**{**model.__dict__, "spec": spec}))
 
 
-def test_explicit_conditions_post_pass():
-    """The post-pass turns double conditions into comparisons and touches nothing else."""
-    from regfb_codegen.codegen import explicit_conditions
+def test_pyemit_fmin_fmax_signed_zero_ties_match_casadi():
+    """On a +-0 tie CasADi returns the first operand; so must the generated Python."""
+    import math
 
-    src = "  a017=(a011?a017:0);\n  a019=(!a011);\n  a1=arg[0]? arg[0][0] : 0;\n  a2=(a3<a4);\n"
-    out = explicit_conditions(src)
-    assert out == ("  a017=(a011!=0?a017:0);\n  a019=(!a011);\n  a1=arg[0]? arg[0][0] : 0;\n"
-                   "  a2=(a3<a4);\n")
+    import casadi as ca
+
+    from regfb_codegen.pyemit import compile_function
+
+    x, y = ca.SX.sym("x"), ca.SX.sym("y")
+    f = ca.Function("f", [x, y], [ca.fmin(x, y), ca.fmax(x, y)], ["x", "y"], ["lo", "hi"])
+    g = compile_function(f)
+    for a, b in [(-0.0, 0.0), (0.0, -0.0)]:
+        ref = [float(v) for v in f(a, b)]
+        got = g(a, b)
+        for u, v in zip(got, ref, strict=True):
+            assert math.copysign(1.0, u) == math.copysign(1.0, v)

@@ -12,12 +12,12 @@
 #include "regfb_p51.h"
 
 int main(void) {
-  const double q[2] = {1.6266085, 0.0270418};
-  const double qd[2] = {0.0, 0.0};
-  const double t = 0.0;
-  const double theta_hat[4] = {0.176039048, 0.128, 0.0, 0.03048};
-  double tau[2];
-  double theta_hat_dot[4];
+  const regfb_p51_real q[2] = {REGFB_P51_REAL_C(1.6266085, 1.6266085f), REGFB_P51_REAL_C(0.0270418, 0.0270418f)};
+  const regfb_p51_real qd[2] = {REGFB_P51_REAL_C(0.0, 0.0f), REGFB_P51_REAL_C(0.0, 0.0f)};
+  const regfb_p51_real t = REGFB_P51_REAL_C(0.0, 0.0f);
+  const regfb_p51_real theta_hat[4] = {REGFB_P51_REAL_C(0.176039048, 0.17603905f), REGFB_P51_REAL_C(0.128, 0.128f), REGFB_P51_REAL_C(0.0, 0.0f), REGFB_P51_REAL_C(0.03048, 0.03048f)};
+  regfb_p51_real tau[2];
+  regfb_p51_real theta_hat_dot[4];
   int k_;
   int status_ = regfb_p51_controller(q, qd, t, theta_hat, tau, theta_hat_dot);
   if (status_ != 0) {
@@ -25,10 +25,10 @@ int main(void) {
     return 1;
   }
   for (k_ = 0; k_ < REGFB_P51_CONTROLLER_TAU_SIZE; ++k_) {
-    printf("tau[%d] = %.17g\n", k_, tau[k_]);
+    printf("tau[%d] = %.17g\n", k_, (double)tau[k_]);
   }
   for (k_ = 0; k_ < REGFB_P51_CONTROLLER_THETA_HAT_DOT_SIZE; ++k_) {
-    printf("theta_hat_dot[%d] = %.17g\n", k_, theta_hat_dot[k_]);
+    printf("theta_hat_dot[%d] = %.17g\n", k_, (double)theta_hat_dot[k_]);
   }
   return 0;
 }

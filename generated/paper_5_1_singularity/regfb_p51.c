@@ -4,126 +4,49 @@
  * Do not edit: regenerate with `regfb generate`.
  */
 /*
- * Firmware-facing wrappers: plain typed signatures around the CasADi-generated core
- * (regfb_p51_core.c). Work memory is a set of fixed-size local arrays, no heap.
+ * Firmware-facing wrappers: plain typed signatures (scalars by value) around the core
+ * (regfb_p51_core.c, printed by regfb_codegen.cemit). No heap, no static state: the work
+ * memory is a fixed-size local array of the core function.
  */
 #include "regfb_p51.h"
-#include "regfb_p51_core.h"
 
-/* Work sizes of regfb_p51_core_controller at generation time (at least 1: C has no empty arrays). */
-#define REGFB_P51_CONTROLLER_SZ_ARG 4
-#define REGFB_P51_CONTROLLER_SZ_RES 2
-#define REGFB_P51_CONTROLLER_SZ_IW 1
-#define REGFB_P51_CONTROLLER_SZ_W 1
-/* Compile-time check that these cover what the generated core reports. */
-typedef char regfb_p51_controller_work_fits[
-    (regfb_p51_core_controller_SZ_ARG <= REGFB_P51_CONTROLLER_SZ_ARG &&
-     regfb_p51_core_controller_SZ_RES <= REGFB_P51_CONTROLLER_SZ_RES &&
-     regfb_p51_core_controller_SZ_IW <= REGFB_P51_CONTROLLER_SZ_IW &&
-     regfb_p51_core_controller_SZ_W <= REGFB_P51_CONTROLLER_SZ_W) ? 1 : -1];
-
-int regfb_p51_controller(
-    const double q[2],
-    const double qd[2],
-    double t,
-    const double theta_hat[4],
-    double tau[2],
-    double theta_hat_dot[4]) {
-  const casadi_real *arg_[REGFB_P51_CONTROLLER_SZ_ARG];
-  casadi_real *res_[REGFB_P51_CONTROLLER_SZ_RES];
-  casadi_int iw_[REGFB_P51_CONTROLLER_SZ_IW];
-  casadi_real w_[REGFB_P51_CONTROLLER_SZ_W];
-  arg_[0] = q;
-  arg_[1] = qd;
-  arg_[2] = &t;
-  arg_[3] = theta_hat;
-  res_[0] = tau;
-  res_[1] = theta_hat_dot;
-  return regfb_p51_core_controller(arg_, res_, iw_, w_, 0);
+int32_t regfb_p51_controller(
+    const regfb_p51_real q[2],
+    const regfb_p51_real qd[2],
+    regfb_p51_real t,
+    const regfb_p51_real theta_hat[4],
+    regfb_p51_real tau[2],
+    regfb_p51_real theta_hat_dot[4]) {
+  return regfb_p51_core_controller(q, qd, &t, theta_hat, tau, theta_hat_dot);
 }
 
-/* Work sizes of regfb_p51_core_diagnostics at generation time (at least 1: C has no empty arrays). */
-#define REGFB_P51_DIAGNOSTICS_SZ_ARG 5
-#define REGFB_P51_DIAGNOSTICS_SZ_RES 13
-#define REGFB_P51_DIAGNOSTICS_SZ_IW 1
-#define REGFB_P51_DIAGNOSTICS_SZ_W 1
-/* Compile-time check that these cover what the generated core reports. */
-typedef char regfb_p51_diagnostics_work_fits[
-    (regfb_p51_core_diagnostics_SZ_ARG <= REGFB_P51_DIAGNOSTICS_SZ_ARG &&
-     regfb_p51_core_diagnostics_SZ_RES <= REGFB_P51_DIAGNOSTICS_SZ_RES &&
-     regfb_p51_core_diagnostics_SZ_IW <= REGFB_P51_DIAGNOSTICS_SZ_IW &&
-     regfb_p51_core_diagnostics_SZ_W <= REGFB_P51_DIAGNOSTICS_SZ_W) ? 1 : -1];
-
-int regfb_p51_diagnostics(
-    const double q[2],
-    const double qd[2],
-    double t,
-    const double theta_hat[4],
-    const double theta[4],
-    double x[2],
-    double x_d[2],
-    double x_d_nominal[2],
-    double w[1],
-    double de_x[2],
-    double de_r[2],
-    double s[2],
-    double qd_r[2],
-    double V[1],
-    double Vdot[1],
-    double r_active[1],
-    double x_active[1],
-    double det_B[1]) {
-  const casadi_real *arg_[REGFB_P51_DIAGNOSTICS_SZ_ARG];
-  casadi_real *res_[REGFB_P51_DIAGNOSTICS_SZ_RES];
-  casadi_int iw_[REGFB_P51_DIAGNOSTICS_SZ_IW];
-  casadi_real w_[REGFB_P51_DIAGNOSTICS_SZ_W];
-  arg_[0] = q;
-  arg_[1] = qd;
-  arg_[2] = &t;
-  arg_[3] = theta_hat;
-  arg_[4] = theta;
-  res_[0] = x;
-  res_[1] = x_d;
-  res_[2] = x_d_nominal;
-  res_[3] = w;
-  res_[4] = de_x;
-  res_[5] = de_r;
-  res_[6] = s;
-  res_[7] = qd_r;
-  res_[8] = V;
-  res_[9] = Vdot;
-  res_[10] = r_active;
-  res_[11] = x_active;
-  res_[12] = det_B;
-  return regfb_p51_core_diagnostics(arg_, res_, iw_, w_, 0);
+int32_t regfb_p51_diagnostics(
+    const regfb_p51_real q[2],
+    const regfb_p51_real qd[2],
+    regfb_p51_real t,
+    const regfb_p51_real theta_hat[4],
+    const regfb_p51_real theta[4],
+    regfb_p51_real x[2],
+    regfb_p51_real x_d[2],
+    regfb_p51_real x_d_nominal[2],
+    regfb_p51_real w[1],
+    regfb_p51_real de_x[2],
+    regfb_p51_real de_r[2],
+    regfb_p51_real s[2],
+    regfb_p51_real qd_r[2],
+    regfb_p51_real V[1],
+    regfb_p51_real Vdot[1],
+    regfb_p51_real r_active[1],
+    regfb_p51_real x_active[1],
+    regfb_p51_real det_B[1]) {
+  return regfb_p51_core_diagnostics(q, qd, &t, theta_hat, theta, x, x_d, x_d_nominal, w, de_x, de_r, s, qd_r, V, Vdot, r_active, x_active, det_B);
 }
 
-/* Work sizes of regfb_p51_core_plant at generation time (at least 1: C has no empty arrays). */
-#define REGFB_P51_PLANT_SZ_ARG 4
-#define REGFB_P51_PLANT_SZ_RES 1
-#define REGFB_P51_PLANT_SZ_IW 1
-#define REGFB_P51_PLANT_SZ_W 1
-/* Compile-time check that these cover what the generated core reports. */
-typedef char regfb_p51_plant_work_fits[
-    (regfb_p51_core_plant_SZ_ARG <= REGFB_P51_PLANT_SZ_ARG &&
-     regfb_p51_core_plant_SZ_RES <= REGFB_P51_PLANT_SZ_RES &&
-     regfb_p51_core_plant_SZ_IW <= REGFB_P51_PLANT_SZ_IW &&
-     regfb_p51_core_plant_SZ_W <= REGFB_P51_PLANT_SZ_W) ? 1 : -1];
-
-int regfb_p51_plant(
-    const double q[2],
-    const double qd[2],
-    const double tau[2],
-    const double pi[8],
-    double qdd[2]) {
-  const casadi_real *arg_[REGFB_P51_PLANT_SZ_ARG];
-  casadi_real *res_[REGFB_P51_PLANT_SZ_RES];
-  casadi_int iw_[REGFB_P51_PLANT_SZ_IW];
-  casadi_real w_[REGFB_P51_PLANT_SZ_W];
-  arg_[0] = q;
-  arg_[1] = qd;
-  arg_[2] = tau;
-  arg_[3] = pi;
-  res_[0] = qdd;
-  return regfb_p51_core_plant(arg_, res_, iw_, w_, 0);
+int32_t regfb_p51_plant(
+    const regfb_p51_real q[2],
+    const regfb_p51_real qd[2],
+    const regfb_p51_real tau[2],
+    const regfb_p51_real pi[8],
+    regfb_p51_real qdd[2]) {
+  return regfb_p51_core_plant(q, qd, tau, pi, qdd);
 }

@@ -12,7 +12,16 @@
  * Plain C99, no heap, no static state: every function is reentrant and keeps its work memory
  * on the stack. Arrays are fixed-size (sizes below); matrices are stored column-major.
  * Outputs must not overlap inputs. Each function returns 0 on success.
+ *
+ * Precision: regfb_p51_real is double by default; compile every file with
+ * -DREGFB_P51_SINGLE_PRECISION for float (float literals and sinf, sqrtf, ... throughout) or
+ * -DREGFB_P51_DOUBLE_PRECISION for double (regfb_p51_core.h defines the type and
+ * REGFB_P51_REAL_C(d, f), a literal in the selected precision). Integers are fixed-width.
  */
+
+#include <stdint.h>
+
+#include "regfb_p51_core.h" /* regfb_p51_real, REGFB_P51_REAL_C */
 
 #ifdef __cplusplus
 extern "C" {
@@ -32,10 +41,10 @@ extern "C" {
 #define REGFB_P51_N_PI 8 /* standard inertial parameters */
 
 /* Initial estimate theta_hat(0) of the base parameters, as an array initializer:
- *   double theta_hat[REGFB_P51_N_THETA] = REGFB_P51_THETA_HAT0_INIT; */
-#define REGFB_P51_THETA_HAT0_INIT { 0.176039048, 0.128, 0.0, 0.03048 }
+ *   regfb_p51_real theta_hat[REGFB_P51_N_THETA] = REGFB_P51_THETA_HAT0_INIT; */
+#define REGFB_P51_THETA_HAT0_INIT { REGFB_P51_REAL_C(0.176039048, 0.17603905f), REGFB_P51_REAL_C(0.128, 0.128f), REGFB_P51_REAL_C(0.0, 0.0f), REGFB_P51_REAL_C(0.03048, 0.03048f) }
 
-/* Number of doubles of each argument of regfb_p51_controller(). */
+/* Number of reals (regfb_p51_real) of each argument of regfb_p51_controller(). */
 #define REGFB_P51_CONTROLLER_Q_SIZE 2
 #define REGFB_P51_CONTROLLER_QD_SIZE 2
 #define REGFB_P51_CONTROLLER_T_SIZE 1
@@ -60,17 +69,18 @@ extern "C" {
  *   tau[2]            joint torques tau [N m]
  *   theta_hat_dot[4]  adaptation law (55): d theta_hat / dt
  *
- * Returns 0 on success. Work arrays on the stack: 1 double, 1 int, 6 pointer.
+ * Returns 0 (it cannot fail).
+ * Work memory: 242 regfb_p51_real on the stack (in regfb_p51_core_controller), no heap.
  */
-int regfb_p51_controller(
-    const double q[2],
-    const double qd[2],
-    double t,
-    const double theta_hat[4],
-    double tau[2],
-    double theta_hat_dot[4]);
+int32_t regfb_p51_controller(
+    const regfb_p51_real q[2],
+    const regfb_p51_real qd[2],
+    regfb_p51_real t,
+    const regfb_p51_real theta_hat[4],
+    regfb_p51_real tau[2],
+    regfb_p51_real theta_hat_dot[4]);
 
-/* Number of doubles of each argument of regfb_p51_diagnostics(). */
+/* Number of reals (regfb_p51_real) of each argument of regfb_p51_diagnostics(). */
 #define REGFB_P51_DIAGNOSTICS_Q_SIZE 2
 #define REGFB_P51_DIAGNOSTICS_QD_SIZE 2
 #define REGFB_P51_DIAGNOSTICS_T_SIZE 1
@@ -123,29 +133,30 @@ int regfb_p51_controller(
  *   x_active[1]     1.0 where the x-feedback term is non-zero, else 0.0
  *   det_B[1]        det(I_n - J_x^+ A J_x), the matrix inverted in (53)
  *
- * Returns 0 on success. Work arrays on the stack: 1 double, 1 int, 18 pointer.
+ * Returns 0 (it cannot fail).
+ * Work memory: 67 regfb_p51_real on the stack (in regfb_p51_core_diagnostics), no heap.
  */
-int regfb_p51_diagnostics(
-    const double q[2],
-    const double qd[2],
-    double t,
-    const double theta_hat[4],
-    const double theta[4],
-    double x[2],
-    double x_d[2],
-    double x_d_nominal[2],
-    double w[1],
-    double de_x[2],
-    double de_r[2],
-    double s[2],
-    double qd_r[2],
-    double V[1],
-    double Vdot[1],
-    double r_active[1],
-    double x_active[1],
-    double det_B[1]);
+int32_t regfb_p51_diagnostics(
+    const regfb_p51_real q[2],
+    const regfb_p51_real qd[2],
+    regfb_p51_real t,
+    const regfb_p51_real theta_hat[4],
+    const regfb_p51_real theta[4],
+    regfb_p51_real x[2],
+    regfb_p51_real x_d[2],
+    regfb_p51_real x_d_nominal[2],
+    regfb_p51_real w[1],
+    regfb_p51_real de_x[2],
+    regfb_p51_real de_r[2],
+    regfb_p51_real s[2],
+    regfb_p51_real qd_r[2],
+    regfb_p51_real V[1],
+    regfb_p51_real Vdot[1],
+    regfb_p51_real r_active[1],
+    regfb_p51_real x_active[1],
+    regfb_p51_real det_B[1]);
 
-/* Number of doubles of each argument of regfb_p51_plant(). */
+/* Number of reals (regfb_p51_real) of each argument of regfb_p51_plant(). */
 #define REGFB_P51_PLANT_Q_SIZE 2
 #define REGFB_P51_PLANT_QD_SIZE 2
 #define REGFB_P51_PLANT_TAU_SIZE 2
@@ -171,14 +182,15 @@ int regfb_p51_diagnostics(
  * Outputs (written):
  *   qdd[2]  joint accelerations d^2q/dt^2 [rad/s^2]
  *
- * Returns 0 on success. Work arrays on the stack: 1 double, 1 int, 5 pointer.
+ * Returns 0 (it cannot fail).
+ * Work memory: 28 regfb_p51_real on the stack (in regfb_p51_core_plant), no heap.
  */
-int regfb_p51_plant(
-    const double q[2],
-    const double qd[2],
-    const double tau[2],
-    const double pi[8],
-    double qdd[2]);
+int32_t regfb_p51_plant(
+    const regfb_p51_real q[2],
+    const regfb_p51_real qd[2],
+    const regfb_p51_real tau[2],
+    const regfb_p51_real pi[8],
+    regfb_p51_real qdd[2]);
 
 #ifdef __cplusplus
 } /* extern "C" */

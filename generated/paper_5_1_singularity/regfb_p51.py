@@ -248,11 +248,11 @@ def controller(q, qd, t, theta_hat):
         w13 = w13 * w13
         w11 = w11 + w13
         w11 = w11 - 1.0
-        w11 = (0.0 if (0.0 < w11 or w11 != w11) else w11)
+        w11 = (0.0 if (0.0 <= w11 or w11 != w11) else w11)
         w11 = w11 * w11
         w11 = w11 * w11
         w11 = 0.016796159999999977 - w11
-        w11 = (0.0 if (0.0 > w11 or w11 != w11) else w11)
+        w11 = (0.0 if (0.0 >= w11 or w11 != w11) else w11)
         w11 = w11 / 0.016796159999999977
         w11 = w11 * w11
         w11 = w11 * w11
@@ -263,11 +263,11 @@ def controller(q, qd, t, theta_hat):
         w16 = w16 * w16
         w15 = w15 + w16
         w15 = w15 - 1.0
-        w15 = (0.0 if (0.0 < w15 or w15 != w15) else w15)
+        w15 = (0.0 if (0.0 <= w15 or w15 != w15) else w15)
         w15 = w15 * w15
         w15 = w15 * w15
         w15 = 0.06765201 - w15
-        w15 = (0.0 if (0.0 > w15 or w15 != w15) else w15)
+        w15 = (0.0 if (0.0 >= w15 or w15 != w15) else w15)
         w15 = w15 / 0.06765201
         w15 = w15 * w15
         w15 = w15 * w15
@@ -317,11 +317,11 @@ def controller(q, qd, t, theta_hat):
         w29 = w10 * w10
         w28 = w28 + w29
         w28 = w28 - 1.0
-        w29 = (0.0 if (0.0 < w28 or w28 != w28) else w28)
+        w29 = (0.0 if (0.0 <= w28 or w28 != w28) else w28)
         w30 = w29 * w29
         w31 = w30 * w30
         w31 = 0.016796159999999977 - w31
-        w32 = (0.0 if (0.0 > w31 or w31 != w31) else w31)
+        w32 = (0.0 if (0.0 >= w31 or w31 != w31) else w31)
         w32 = w32 / 0.016796159999999977
         w8 = w32 * w32
         w33 = w8 * w8
@@ -332,11 +332,11 @@ def controller(q, qd, t, theta_hat):
         w36 = w14 * w14
         w35 = w35 + w36
         w35 = w35 - 1.0
-        w36 = (0.0 if (0.0 < w35 or w35 != w35) else w35)
+        w36 = (0.0 if (0.0 <= w35 or w35 != w35) else w35)
         w37 = w36 * w36
         w38 = w37 * w37
         w38 = 0.06765201 - w38
-        w39 = (0.0 if (0.0 > w38 or w38 != w38) else w38)
+        w39 = (0.0 if (0.0 >= w38 or w38 != w38) else w38)
         w39 = w39 / 0.06765201
         w13 = w39 * w39
         w40 = w13 * w13
@@ -398,7 +398,7 @@ def controller(q, qd, t, theta_hat):
         w72 = (1.0 if 0.0 <= w70 else 0.0)
         w72 = w72 + w71
         w71 = w71 / w72
-        w72 = (0.0 if (0.0 < w70 or w70 != w70) else w70)
+        w72 = (0.0 if (0.0 <= w70 or w70 != w70) else w70)
         w73 = w72 + w72
         w74 = w72 * w72
         w75 = w74 + w74
@@ -408,7 +408,7 @@ def controller(q, qd, t, theta_hat):
         w78 = (1.0 if 0.0 <= w76 else 0.0)
         w78 = w78 + w77
         w77 = w77 / w78
-        w78 = (0.0 if (0.0 < w76 or w76 != w76) else w76)
+        w78 = (0.0 if (0.0 <= w76 or w76 != w76) else w76)
         w79 = w78 + w78
         w80 = w78 * w78
         w81 = w80 + w80
@@ -434,7 +434,7 @@ def controller(q, qd, t, theta_hat):
         w89 = w89 / w61
         w90 = w86 + w89
         w90 = w90 - 1.0
-        w55 = (0.0 if (0.0 < w90 or w90 != w90) else w90)
+        w55 = (0.0 if (0.0 <= w90 or w90 != w90) else w90)
         w91 = w55 * w55
         w92 = w91 * w91
         w92 = 1.0 - w92
@@ -445,11 +445,11 @@ def controller(q, qd, t, theta_hat):
         w94 = w12 * w12
         w95 = w95 + w94
         w95 = w95 - 1.0
-        w94 = (0.0 if (0.0 < w95 or w95 != w95) else w95)
+        w94 = (0.0 if (0.0 <= w95 or w95 != w95) else w95)
         w96 = w94 * w94
         w97 = w96 * w96
         w97 = w97 - 0.11122641878906242
-        w98 = (0.0 if (0.0 < w97 or w97 != w97) else w97)
+        w98 = (0.0 if (0.0 <= w97 or w97 != w97) else w97)
         w99 = w98 * w98
         w100 = w99 * w99
         w100 = 375.0 * w100
@@ -1183,7 +1183,7 @@ def controller(q, qd, t, theta_hat):
         w95 = (1.0 if 0.0 <= w233 else 0.0)
         w95 = w95 + w232
         w232 = w232 / w95
-        w95 = (0.0 if (0.0 < w233 or w233 != w233) else w233)
+        w95 = (0.0 if (0.0 <= w233 or w233 != w233) else w233)
         w231 = w95 + w95
         w236 = w95 * w95
         w236 = 10000.0 * w236
@@ -1198,7 +1198,7 @@ def controller(q, qd, t, theta_hat):
         w204 = (1.0 if w35 <= 0.0 else 0.0)
         w204 = w204 + w213
         w213 = w213 / w204
-        w204 = (0.0 if (0.0 > w35 or w35 != w35) else w35)
+        w204 = (0.0 if (0.0 >= w35 or w35 != w35) else w35)
         w76 = w204 + w204
         w200 = w204 * w204
         w200 = 10000.0 * w200
@@ -2180,11 +2180,11 @@ def _controller_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3):
     w13 = w13 * w13
     w11 = w11 + w13
     w11 = w11 - 1.0
-    w11 = (0.0 if (0.0 < w11 or w11 != w11) else w11)
+    w11 = (0.0 if (0.0 <= w11 or w11 != w11) else w11)
     w11 = w11 * w11
     w11 = w11 * w11
     w11 = 0.016796159999999977 - w11
-    w11 = (0.0 if (0.0 > w11 or w11 != w11) else w11)
+    w11 = (0.0 if (0.0 >= w11 or w11 != w11) else w11)
     w11 = _div_ieee(w11, 0.016796159999999977)
     w11 = w11 * w11
     w11 = w11 * w11
@@ -2195,11 +2195,11 @@ def _controller_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3):
     w16 = w16 * w16
     w15 = w15 + w16
     w15 = w15 - 1.0
-    w15 = (0.0 if (0.0 < w15 or w15 != w15) else w15)
+    w15 = (0.0 if (0.0 <= w15 or w15 != w15) else w15)
     w15 = w15 * w15
     w15 = w15 * w15
     w15 = 0.06765201 - w15
-    w15 = (0.0 if (0.0 > w15 or w15 != w15) else w15)
+    w15 = (0.0 if (0.0 >= w15 or w15 != w15) else w15)
     w15 = _div_ieee(w15, 0.06765201)
     w15 = w15 * w15
     w15 = w15 * w15
@@ -2249,11 +2249,11 @@ def _controller_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3):
     w29 = w10 * w10
     w28 = w28 + w29
     w28 = w28 - 1.0
-    w29 = (0.0 if (0.0 < w28 or w28 != w28) else w28)
+    w29 = (0.0 if (0.0 <= w28 or w28 != w28) else w28)
     w30 = w29 * w29
     w31 = w30 * w30
     w31 = 0.016796159999999977 - w31
-    w32 = (0.0 if (0.0 > w31 or w31 != w31) else w31)
+    w32 = (0.0 if (0.0 >= w31 or w31 != w31) else w31)
     w32 = _div_ieee(w32, 0.016796159999999977)
     w8 = w32 * w32
     w33 = w8 * w8
@@ -2264,11 +2264,11 @@ def _controller_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3):
     w36 = w14 * w14
     w35 = w35 + w36
     w35 = w35 - 1.0
-    w36 = (0.0 if (0.0 < w35 or w35 != w35) else w35)
+    w36 = (0.0 if (0.0 <= w35 or w35 != w35) else w35)
     w37 = w36 * w36
     w38 = w37 * w37
     w38 = 0.06765201 - w38
-    w39 = (0.0 if (0.0 > w38 or w38 != w38) else w38)
+    w39 = (0.0 if (0.0 >= w38 or w38 != w38) else w38)
     w39 = _div_ieee(w39, 0.06765201)
     w13 = w39 * w39
     w40 = w13 * w13
@@ -2330,7 +2330,7 @@ def _controller_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3):
     w72 = (1.0 if 0.0 <= w70 else 0.0)
     w72 = w72 + w71
     w71 = _div_ieee(w71, w72)
-    w72 = (0.0 if (0.0 < w70 or w70 != w70) else w70)
+    w72 = (0.0 if (0.0 <= w70 or w70 != w70) else w70)
     w73 = w72 + w72
     w74 = w72 * w72
     w75 = w74 + w74
@@ -2340,7 +2340,7 @@ def _controller_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3):
     w78 = (1.0 if 0.0 <= w76 else 0.0)
     w78 = w78 + w77
     w77 = _div_ieee(w77, w78)
-    w78 = (0.0 if (0.0 < w76 or w76 != w76) else w76)
+    w78 = (0.0 if (0.0 <= w76 or w76 != w76) else w76)
     w79 = w78 + w78
     w80 = w78 * w78
     w81 = w80 + w80
@@ -2366,7 +2366,7 @@ def _controller_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3):
     w89 = _div_ieee(w89, w61)
     w90 = w86 + w89
     w90 = w90 - 1.0
-    w55 = (0.0 if (0.0 < w90 or w90 != w90) else w90)
+    w55 = (0.0 if (0.0 <= w90 or w90 != w90) else w90)
     w91 = w55 * w55
     w92 = w91 * w91
     w92 = 1.0 - w92
@@ -2377,11 +2377,11 @@ def _controller_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3):
     w94 = w12 * w12
     w95 = w95 + w94
     w95 = w95 - 1.0
-    w94 = (0.0 if (0.0 < w95 or w95 != w95) else w95)
+    w94 = (0.0 if (0.0 <= w95 or w95 != w95) else w95)
     w96 = w94 * w94
     w97 = w96 * w96
     w97 = w97 - 0.11122641878906242
-    w98 = (0.0 if (0.0 < w97 or w97 != w97) else w97)
+    w98 = (0.0 if (0.0 <= w97 or w97 != w97) else w97)
     w99 = w98 * w98
     w100 = w99 * w99
     w100 = 375.0 * w100
@@ -3115,7 +3115,7 @@ def _controller_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3):
     w95 = (1.0 if 0.0 <= w233 else 0.0)
     w95 = w95 + w232
     w232 = _div_ieee(w232, w95)
-    w95 = (0.0 if (0.0 < w233 or w233 != w233) else w233)
+    w95 = (0.0 if (0.0 <= w233 or w233 != w233) else w233)
     w231 = w95 + w95
     w236 = w95 * w95
     w236 = 10000.0 * w236
@@ -3130,7 +3130,7 @@ def _controller_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3):
     w204 = (1.0 if w35 <= 0.0 else 0.0)
     w204 = w204 + w213
     w213 = _div_ieee(w213, w204)
-    w204 = (0.0 if (0.0 > w35 or w35 != w35) else w35)
+    w204 = (0.0 if (0.0 >= w35 or w35 != w35) else w35)
     w76 = w204 + w204
     w200 = w204 * w204
     w200 = 10000.0 * w200
@@ -4164,11 +4164,11 @@ def diagnostics(q, qd, t, theta_hat, theta):
         w14 = w13 * w13
         w12 = w12 + w14
         w12 = w12 - 1.0
-        w14 = (0.0 if (0.0 < w12 or w12 != w12) else w12)
+        w14 = (0.0 if (0.0 <= w12 or w12 != w12) else w12)
         w15 = w14 * w14
         w16 = w15 * w15
         w16 = 0.016796159999999977 - w16
-        w17 = (0.0 if (0.0 > w16 or w16 != w16) else w16)
+        w17 = (0.0 if (0.0 >= w16 or w16 != w16) else w16)
         w17 = w17 / 0.016796159999999977
         w18 = w17 * w17
         w19 = w18 * w18
@@ -4179,11 +4179,11 @@ def diagnostics(q, qd, t, theta_hat, theta):
         w25 = w24 * w24
         w23 = w23 + w25
         w23 = w23 - 1.0
-        w25 = (0.0 if (0.0 < w23 or w23 != w23) else w23)
+        w25 = (0.0 if (0.0 <= w23 or w23 != w23) else w23)
         w26 = w25 * w25
         w27 = w26 * w26
         w27 = 0.06765201 - w27
-        w28 = (0.0 if (0.0 > w27 or w27 != w27) else w27)
+        w28 = (0.0 if (0.0 >= w27 or w27 != w27) else w27)
         w28 = w28 / 0.06765201
         w29 = w28 * w28
         w30 = w29 * w29
@@ -4212,11 +4212,11 @@ def diagnostics(q, qd, t, theta_hat, theta):
         w10 = w10 * w10
         w39 = w39 + w10
         w39 = w39 - 1.0
-        w39 = (0.0 if (0.0 < w39 or w39 != w39) else w39)
+        w39 = (0.0 if (0.0 <= w39 or w39 != w39) else w39)
         w39 = w39 * w39
         w39 = w39 * w39
         w39 = 0.016796159999999977 - w39
-        w39 = (0.0 if (0.0 > w39 or w39 != w39) else w39)
+        w39 = (0.0 if (0.0 >= w39 or w39 != w39) else w39)
         w39 = w39 / 0.016796159999999977
         w39 = w39 * w39
         w39 = w39 * w39
@@ -4227,11 +4227,11 @@ def diagnostics(q, qd, t, theta_hat, theta):
         w21 = w21 * w21
         w9 = w9 + w21
         w9 = w9 - 1.0
-        w9 = (0.0 if (0.0 < w9 or w9 != w9) else w9)
+        w9 = (0.0 if (0.0 <= w9 or w9 != w9) else w9)
         w9 = w9 * w9
         w9 = w9 * w9
         w9 = 0.06765201 - w9
-        w9 = (0.0 if (0.0 > w9 or w9 != w9) else w9)
+        w9 = (0.0 if (0.0 >= w9 or w9 != w9) else w9)
         w9 = w9 / 0.06765201
         w9 = w9 * w9
         w9 = w9 * w9
@@ -4248,7 +4248,7 @@ def diagnostics(q, qd, t, theta_hat, theta):
         w40 = (1.0 if 0.0 <= w21 else 0.0)
         w40 = w40 + w6
         w6 = w6 / w40
-        w21 = (0.0 if (0.0 < w21 or w21 != w21) else w21)
+        w21 = (0.0 if (0.0 <= w21 or w21 != w21) else w21)
         w40 = w21 + w21
         w21 = w21 * w21
         w41 = w21 + w21
@@ -4258,7 +4258,7 @@ def diagnostics(q, qd, t, theta_hat, theta):
         w43 = (1.0 if 0.0 <= w21 else 0.0)
         w43 = w43 + w42
         w42 = w42 / w43
-        w21 = (0.0 if (0.0 < w21 or w21 != w21) else w21)
+        w21 = (0.0 if (0.0 <= w21 or w21 != w21) else w21)
         w43 = w21 + w21
         w21 = w21 * w21
         w44 = w21 + w21
@@ -4284,7 +4284,7 @@ def diagnostics(q, qd, t, theta_hat, theta):
         w54 = w54 / w56
         w49 = w49 + w54
         w49 = w49 - 1.0
-        w54 = (0.0 if (0.0 < w49 or w49 != w49) else w49)
+        w54 = (0.0 if (0.0 <= w49 or w49 != w49) else w49)
         w55 = w54 * w54
         w57 = w55 * w55
         w57 = 1.0 - w57
@@ -4295,11 +4295,11 @@ def diagnostics(q, qd, t, theta_hat, theta):
         w61 = w58 * w58
         w60 = w60 + w61
         w60 = w60 - 1.0
-        w61 = (0.0 if (0.0 < w60 or w60 != w60) else w60)
+        w61 = (0.0 if (0.0 <= w60 or w60 != w60) else w60)
         w62 = w61 * w61
         w63 = w62 * w62
         w63 = w63 - 0.11122641878906242
-        w64 = (0.0 if (0.0 < w63 or w63 != w63) else w63)
+        w64 = (0.0 if (0.0 <= w63 or w63 != w63) else w63)
         w65 = w64 * w64
         w66 = w65 * w65
         w57 = 375.0 * w66
@@ -4373,7 +4373,7 @@ def diagnostics(q, qd, t, theta_hat, theta):
         w40 = (1.0 if 0.0 <= w50 else 0.0)
         w40 = w40 + w56
         w56 = w56 / w40
-        w50 = (0.0 if (0.0 < w50 or w50 != w50) else w50)
+        w50 = (0.0 if (0.0 <= w50 or w50 != w50) else w50)
         w40 = w50 + w50
         w50 = w50 * w50
         w41 = 10000.0 * w50
@@ -4388,7 +4388,7 @@ def diagnostics(q, qd, t, theta_hat, theta):
         w20 = (1.0 if w40 <= 0.0 else 0.0)
         w20 = w20 + w41
         w41 = w41 / w20
-        w40 = (0.0 if (0.0 > w40 or w40 != w40) else w40)
+        w40 = (0.0 if (0.0 >= w40 or w40 != w40) else w40)
         w20 = w40 + w40
         w40 = w40 * w40
         w58 = 10000.0 * w40
@@ -4710,14 +4710,14 @@ def diagnostics(q, qd, t, theta_hat, theta):
         w6 = -w6
         r9_0 = w6
         w59 = _fabs(w59)
-        w59 = (0.0 if (0.0 > w59 or w59 != w59) else w59)
+        w59 = (0.0 if (0.0 >= w59 or w59 != w59) else w59)
         w59 = (1.0 if 0.0 < w59 else 0.0)
         w59 = (1.0 if w59 else 0.0)
         r10_0 = w59
         w10 = _fabs(w10)
-        w10 = (0.0 if (0.0 > w10 or w10 != w10) else w10)
+        w10 = (0.0 if (0.0 >= w10 or w10 != w10) else w10)
         w9 = _fabs(w9)
-        w10 = (w10 if (w10 > w9 or w9 != w9) else w9)
+        w10 = (w10 if (w10 >= w9 or w9 != w9) else w9)
         w8 = (1.0 if 0.0 < w10 else 0.0)
         w8 = (1.0 if w8 else 0.0)
         r11_0 = w8
@@ -4751,11 +4751,11 @@ def _diagnostics_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3, a4_0
     w14 = w13 * w13
     w12 = w12 + w14
     w12 = w12 - 1.0
-    w14 = (0.0 if (0.0 < w12 or w12 != w12) else w12)
+    w14 = (0.0 if (0.0 <= w12 or w12 != w12) else w12)
     w15 = w14 * w14
     w16 = w15 * w15
     w16 = 0.016796159999999977 - w16
-    w17 = (0.0 if (0.0 > w16 or w16 != w16) else w16)
+    w17 = (0.0 if (0.0 >= w16 or w16 != w16) else w16)
     w17 = _div_ieee(w17, 0.016796159999999977)
     w18 = w17 * w17
     w19 = w18 * w18
@@ -4766,11 +4766,11 @@ def _diagnostics_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3, a4_0
     w25 = w24 * w24
     w23 = w23 + w25
     w23 = w23 - 1.0
-    w25 = (0.0 if (0.0 < w23 or w23 != w23) else w23)
+    w25 = (0.0 if (0.0 <= w23 or w23 != w23) else w23)
     w26 = w25 * w25
     w27 = w26 * w26
     w27 = 0.06765201 - w27
-    w28 = (0.0 if (0.0 > w27 or w27 != w27) else w27)
+    w28 = (0.0 if (0.0 >= w27 or w27 != w27) else w27)
     w28 = _div_ieee(w28, 0.06765201)
     w29 = w28 * w28
     w30 = w29 * w29
@@ -4799,11 +4799,11 @@ def _diagnostics_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3, a4_0
     w10 = w10 * w10
     w39 = w39 + w10
     w39 = w39 - 1.0
-    w39 = (0.0 if (0.0 < w39 or w39 != w39) else w39)
+    w39 = (0.0 if (0.0 <= w39 or w39 != w39) else w39)
     w39 = w39 * w39
     w39 = w39 * w39
     w39 = 0.016796159999999977 - w39
-    w39 = (0.0 if (0.0 > w39 or w39 != w39) else w39)
+    w39 = (0.0 if (0.0 >= w39 or w39 != w39) else w39)
     w39 = _div_ieee(w39, 0.016796159999999977)
     w39 = w39 * w39
     w39 = w39 * w39
@@ -4814,11 +4814,11 @@ def _diagnostics_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3, a4_0
     w21 = w21 * w21
     w9 = w9 + w21
     w9 = w9 - 1.0
-    w9 = (0.0 if (0.0 < w9 or w9 != w9) else w9)
+    w9 = (0.0 if (0.0 <= w9 or w9 != w9) else w9)
     w9 = w9 * w9
     w9 = w9 * w9
     w9 = 0.06765201 - w9
-    w9 = (0.0 if (0.0 > w9 or w9 != w9) else w9)
+    w9 = (0.0 if (0.0 >= w9 or w9 != w9) else w9)
     w9 = _div_ieee(w9, 0.06765201)
     w9 = w9 * w9
     w9 = w9 * w9
@@ -4835,7 +4835,7 @@ def _diagnostics_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3, a4_0
     w40 = (1.0 if 0.0 <= w21 else 0.0)
     w40 = w40 + w6
     w6 = _div_ieee(w6, w40)
-    w21 = (0.0 if (0.0 < w21 or w21 != w21) else w21)
+    w21 = (0.0 if (0.0 <= w21 or w21 != w21) else w21)
     w40 = w21 + w21
     w21 = w21 * w21
     w41 = w21 + w21
@@ -4845,7 +4845,7 @@ def _diagnostics_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3, a4_0
     w43 = (1.0 if 0.0 <= w21 else 0.0)
     w43 = w43 + w42
     w42 = _div_ieee(w42, w43)
-    w21 = (0.0 if (0.0 < w21 or w21 != w21) else w21)
+    w21 = (0.0 if (0.0 <= w21 or w21 != w21) else w21)
     w43 = w21 + w21
     w21 = w21 * w21
     w44 = w21 + w21
@@ -4871,7 +4871,7 @@ def _diagnostics_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3, a4_0
     w54 = _div_ieee(w54, w56)
     w49 = w49 + w54
     w49 = w49 - 1.0
-    w54 = (0.0 if (0.0 < w49 or w49 != w49) else w49)
+    w54 = (0.0 if (0.0 <= w49 or w49 != w49) else w49)
     w55 = w54 * w54
     w57 = w55 * w55
     w57 = 1.0 - w57
@@ -4882,11 +4882,11 @@ def _diagnostics_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3, a4_0
     w61 = w58 * w58
     w60 = w60 + w61
     w60 = w60 - 1.0
-    w61 = (0.0 if (0.0 < w60 or w60 != w60) else w60)
+    w61 = (0.0 if (0.0 <= w60 or w60 != w60) else w60)
     w62 = w61 * w61
     w63 = w62 * w62
     w63 = w63 - 0.11122641878906242
-    w64 = (0.0 if (0.0 < w63 or w63 != w63) else w63)
+    w64 = (0.0 if (0.0 <= w63 or w63 != w63) else w63)
     w65 = w64 * w64
     w66 = w65 * w65
     w57 = 375.0 * w66
@@ -4960,7 +4960,7 @@ def _diagnostics_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3, a4_0
     w40 = (1.0 if 0.0 <= w50 else 0.0)
     w40 = w40 + w56
     w56 = _div_ieee(w56, w40)
-    w50 = (0.0 if (0.0 < w50 or w50 != w50) else w50)
+    w50 = (0.0 if (0.0 <= w50 or w50 != w50) else w50)
     w40 = w50 + w50
     w50 = w50 * w50
     w41 = 10000.0 * w50
@@ -4975,7 +4975,7 @@ def _diagnostics_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3, a4_0
     w20 = (1.0 if w40 <= 0.0 else 0.0)
     w20 = w20 + w41
     w41 = _div_ieee(w41, w20)
-    w40 = (0.0 if (0.0 > w40 or w40 != w40) else w40)
+    w40 = (0.0 if (0.0 >= w40 or w40 != w40) else w40)
     w20 = w40 + w40
     w40 = w40 * w40
     w58 = 10000.0 * w40
@@ -5297,14 +5297,14 @@ def _diagnostics_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3, a4_0
     w6 = -w6
     r9_0 = w6
     w59 = _fabs(w59)
-    w59 = (0.0 if (0.0 > w59 or w59 != w59) else w59)
+    w59 = (0.0 if (0.0 >= w59 or w59 != w59) else w59)
     w59 = (1.0 if 0.0 < w59 else 0.0)
     w59 = (1.0 if w59 else 0.0)
     r10_0 = w59
     w10 = _fabs(w10)
-    w10 = (0.0 if (0.0 > w10 or w10 != w10) else w10)
+    w10 = (0.0 if (0.0 >= w10 or w10 != w10) else w10)
     w9 = _fabs(w9)
-    w10 = (w10 if (w10 > w9 or w9 != w9) else w9)
+    w10 = (w10 if (w10 >= w9 or w9 != w9) else w9)
     w8 = (1.0 if 0.0 < w10 else 0.0)
     w8 = (1.0 if w8 else 0.0)
     r11_0 = w8
