@@ -937,7 +937,7 @@ class _Builder:
 
     def codegen(self, value: Any, name: str) -> Codegen:
         c = self.c
-        m = c.mapping(value, "codegen", (), ("prefix", "real"))
+        m = c.mapping(value, "codegen", (), ("prefix", "real", "integrator", "gains"))
         if "prefix" in m:
             prefix = c.string(m["prefix"], "codegen.prefix", "a C identifier")
             path = "codegen.prefix"
@@ -956,8 +956,12 @@ class _Builder:
                 f"at most {MAX_PREFIX} characters) as codegen.prefix, found "
                 f"{_describe(prefix)}{origin}",
             )
-        real: Any = c.choice(m.get("real", "double"), "codegen.real", ("double",))
-        return Codegen(prefix=prefix, real=real)
+        real: Any = c.choice(m.get("real", "double"), "codegen.real", ("double", "float"))
+        integrator: Any = c.choice(
+            m.get("integrator", "euler"), "codegen.integrator", ("euler", "trapezoidal")
+        )
+        gains: Any = c.choice(m.get("gains", "constant"), "codegen.gains", ("constant", "runtime"))
+        return Codegen(prefix=prefix, real=real, integrator=integrator, gains=gains)
 
 
 # ----------------------------------------------------------------------------- entry point

@@ -42,7 +42,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .errors import GenerationError
-from .model import GENERATED_FUNCTIONS
+from .model import GENERATED_FUNCTIONS, generated_names
 
 __all__ = ["Backend", "load_backend", "cache_dir", "KINDS"]
 
@@ -383,7 +383,7 @@ def load_backend(
     missing = [n for n in GENERATED_FUNCTIONS if n not in model.functions]
     if missing:
         raise GenerationError(f"the model has no function(s) {', '.join(missing)}")
-    sigs = {n: _Sig(model.functions[n], n) for n in GENERATED_FUNCTIONS}
+    sigs = {n: _Sig(model.functions[n], n) for n in generated_names(model.functions)}
     directory = (
         Path(generated_dir)
         if generated_dir is not None

@@ -45,8 +45,10 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .errors import GenerationError
-from .model import GENERATED_FUNCTIONS
+from .model import GENERATED_FUNCTIONS, generated_names
 
 __all__ = [
     "render",
@@ -68,8 +70,16 @@ _C_KEYWORDS = frozenset(
     union unsigned void volatile while _Bool _Complex _Imaginary errno NAN INFINITY""".split()
 )
 
+#: Steps of the firmware step sequence in the golden vectors.
+FIRMWARE_STEP_VECTORS = 200
+#: Tolerance of the float build on the golden vectors (``make test-float``), and its basis.
+FLOAT_TOLERANCE = "2e-3"
+FLOAT_TOLERANCE_DOC = "normwise; measured worst 4.2e-4 (theta_hat_dot) on x86-64 glibc and Cortex-M4 newlib, see README"
+
 _FUNCTION_DOC = {
     "controller": "Control law (54) and adaptation law (55) of the regional feedback controller.",
+    "controller_tunable": "The control law (54) and adaptation law (55) with the controller "
+    "gains as an input (codegen.gains: runtime).",
     "diagnostics": "Diagnostic signals: task position, regional errors, reference velocity, "
     "Lyapunov function, active feedback.",
     "plant": "Forward dynamics of the robot (1): qdd = M(q)^-1 (tau - C(q, qd) qd - g(q)).",
@@ -98,9 +108,15 @@ _ARG_DOC = {
     "x_active": "1.0 where the x-feedback term is non-zero, else 0.0",
     "det_B": "det(I_n - J_x^+ A J_x), the matrix inverted in (53)",
     "qdd": "joint accelerations d^2q/dt^2 [rad/s^2]",
+    "gains": "controller gains k_p, alpha_x, alpha_r, K_s (diagonal), L_d (diagonal)",
 }
 
-_ARG_ENTRY_NAMES = {"theta_hat": "theta_names", "theta": "theta_names", "pi": "pi_names"}
+_ARG_ENTRY_NAMES = {
+    "theta_hat": "theta_names",
+    "theta": "theta_names",
+    "pi": "pi_names",
+    "gains": "gain_names",
+}
 
 
 # --------------------------------------------------------------------------------------------
@@ -485,7 +501,7 @@ class _Renderer:
         if missing:
             raise GenerationError(f"the model has no function(s) {', '.join(missing)}")
         result = []
-        for name in GENERATED_FUNCTIONS:
+        for name in generated_names(funcs):
             f = funcs[name]
             prepared = prepare_function(f, f"{self.prefix}_core_{name}")
             args = []
@@ -609,7 +625,107 @@ class _Renderer:
             "theta_hat0": ", ".join(self._c_real(v) for v in theta0),
             "functions": funcs,
             "ex": self._example(),
+            "fw": self._firmware() if self.is_regfb_model else {},
+            "regfb_model": self.is_regfb_model,
         }
+
+    @cached_property
+    def _vector_sets(self) -> list[Any]:
+        from .vectors import golden_vectors
+
+        return golden_vectors(self.model, [f.name for f in self.functions])
+
+    @cached_property
+    def _step_vectors(self) -> dict[str, Any]:
+        from .vectors import step_sequence
+
+        spec = self.model.spec
+        return step_sequence(self.model, FIRMWARE_STEP_VECTORS, spec.simulation.rate_hz,
+                             getattr(spec.codegen, "integrator", "euler"))
+
+    def _firmware(self) -> dict[str, Any]:
+        """Context of the firmware interface, the golden-vector tests and the example loop."""
+        model = self.model
+        spec = model.spec
+        cg = spec.codegen
+        sim = spec.simulation
+        period = 1.0 / sim.rate_hz
+        traj_period = spec.features[0].trajectory.period
+        checks = dict(getattr(sim, "checks", ()) or ())
+        sets = []
+        for vs in self._vector_sets:
+            f = next(x for x in self.functions if x.name == vs.function)
+            fname = vs.function
+            ins = [{"name": n, "size": a.shape[1], "array": f"{self.prefix}_vec_{fname}_in_{n}"}
+                   for n, a in vs.inputs]
+            outs = [{"name": n, "size": a.shape[1], "array": f"{self.prefix}_vec_{fname}_out_{n}",
+                     "scale": f"{self.prefix}_vec_{fname}_scale_{n}",
+                     "flag": n in ("r_active", "x_active")} for n, a in vs.outputs]
+            args = [f"in_{a.name}[0]" if a.scalar else f"in_{a.name}" for a in f.inputs]
+            args += [f"out_{a.name}" for a in f.outputs]
+            sets.append({"function": fname, "c_name": f.c_name, "count": vs.count,
+                         "exact_only": f"{self.prefix}_vec_{fname}_exact_only",
+                         "count_macro": f"{self.P}_VEC_{fname.upper()}_COUNT",
+                         "inputs": ins, "outputs": outs, "call_args": ", ".join(args)})
+        return {
+            "runtime": getattr(cg, "gains", "constant") == "runtime",
+            "integrator": getattr(cg, "integrator", "euler"),
+            "integrator_doc": "theta_hat += T/2 (dtheta_k + dtheta_{k-1}), Euler at the first step"
+            if getattr(cg, "integrator", "euler") == "trapezoidal" else "theta_hat += T dtheta_k",
+            "rate_hz": _c_double(sim.rate_hz),
+            "period": self._c_real(period),
+            "gain_names": list(model.gain_names),
+            "gains": ", ".join(self._c_real(g) for g in model.gains),
+            "theta_names": list(model.theta_names),
+            "vector_sets": sets,
+            "step_count": FIRMWARE_STEP_VECTORS,
+            "tol_double": "1e-12",
+            "tol_float": FLOAT_TOLERANCE,
+            "tol_float_doc": FLOAT_TOLERANCE_DOC,
+            "fenv_random": 100000,
+            "t_max": _c_double(2.0 * traj_period),
+            "pi_true": ", ".join(self._c_real(v) for v in model.pi_true),
+            "theta_true": ", ".join(self._c_real(v) for v in model.theta_true),
+            "q0": ", ".join(self._c_real(v) for v in sim.q0),
+            "qd0": ", ".join(self._c_real(v) for v in sim.qd0),
+            "substeps": 4,
+            "duration": _c_double(sim.duration),
+            "steps": int(round(sim.duration * sim.rate_hz)),
+            "last_period_steps": int(round(traj_period * sim.rate_hz)),
+            "tracking_tol": _c_double(checks.get("tracking_error_max_last_period", 1e-3)),
+        }
+
+    @cached_property
+    def vectors_header(self) -> bytes:
+        """``test/<prefix>_vectors.h``: the golden vectors as C arrays (double, round-trip)."""
+        from .vectors import c_array
+
+        P, pre = self.P, self.prefix
+        parts = [_comment_c(self.header), f"#ifndef {P}_VECTORS_H\n#define {P}_VECTORS_H\n",
+                 "/* Inputs and outputs of the symbolic model (CasADi, double precision). */\n"]
+        for vs in self._vector_sets:
+            fn = vs.function
+            parts.append(f"#define {P}_VEC_{fn.upper()}_COUNT {vs.count}\n")
+            for n, a in vs.inputs:
+                parts.append(c_array(f"{pre}_vec_{fn}_in_{n}", a))
+            flags = ", ".join(str(v) for v in vs.exact_only) or "0"
+            parts.append(f"/* 1: state on a discontinuity of the law, compared in double only */\n"
+                         f"static const unsigned char {pre}_vec_{fn}_exact_only[{max(vs.count, 1)}] = "
+                         f"{{{flags}}};\n")
+            for n, a in vs.outputs:
+                parts.append(c_array(f"{pre}_vec_{fn}_out_{n}", a))
+                finite = np.abs(a[np.isfinite(a)])
+                scale = float(finite.max()) if finite.size else 1.0
+                parts.append(f"static const double {pre}_vec_{fn}_scale_{n} = {scale!r};\n")
+        st = self._step_vectors
+        parts.append(f"#define {P}_VEC_STEP_COUNT {st['q'].shape[0]}\n")
+        for key in ("q", "qd", "tau", "theta_hat"):
+            parts.append(c_array(f"{pre}_vec_step_{key}", st[key]))
+        for key in ("tau", "theta_hat"):
+            scale = float(np.abs(st[key]).max())
+            parts.append(f"static const double {pre}_vec_step_{key}_scale = {scale!r};\n")
+        parts.append(f"#endif /* {P}_VECTORS_H */\n")
+        return "\n".join(parts).encode("utf-8")
 
     def _example(self) -> dict[str, Any]:
         ctrl = next(f for f in self.functions if f.name == "controller")
@@ -647,7 +763,7 @@ class _Renderer:
         env = template_env()
         core_c, core_h = self.core
         ctx = self._c_context()
-        return {
+        files = {
             f"{self.prefix}.h": env.get_template("c_header.h.j2").render(ctx).encode("utf-8"),
             f"{self.prefix}.c": env.get_template("c_source.c.j2").render(ctx).encode("utf-8"),
             f"{self.prefix}_core.c": core_c,
@@ -655,6 +771,34 @@ class _Renderer:
             "example_main.c": env.get_template("example_main.c.j2").render(ctx).encode("utf-8"),
             "Makefile": env.get_template("Makefile.j2").render(ctx).encode("utf-8"),
         }
+        if not self.is_regfb_model:
+            return files
+        files.update({
+            "CMakeLists.txt": env.get_template("CMakeLists.txt.j2").render(ctx).encode("utf-8"),
+            f"{self.prefix}_fw.h": env.get_template("c_firmware.h.j2").render(ctx).encode("utf-8"),
+            f"{self.prefix}_fw.c": env.get_template("c_firmware.c.j2").render(ctx).encode("utf-8"),
+            f"test/{self.prefix}_vectors.h": self.vectors_header,
+            "test/test_checks.h": env.get_template("test_checks.h.j2").render(ctx).encode("utf-8"),
+            "test/test_runner.c": env.get_template("test_runner.c.j2").render(ctx).encode("utf-8"),
+            "test/test_fenv.c": env.get_template("test_fenv.c.j2").render(ctx).encode("utf-8"),
+            "example/loop.c": env.get_template("example_loop.c.j2").render(ctx).encode("utf-8"),
+            "cortex_m4/startup_cm4.c": env.get_template("cortex_m4/startup_cm4.c.j2")
+            .render(ctx).encode("utf-8"),
+            "cortex_m4/cm4_support.h": env.get_template("cortex_m4/cm4_support.h.j2")
+            .render(ctx).encode("utf-8"),
+            "cortex_m4/mps2_an386.ld": env.get_template("cortex_m4/mps2_an386.ld.j2")
+            .render(ctx).encode("utf-8"),
+            "cortex_m4/Makefile.cm4": env.get_template("cortex_m4/Makefile.cm4.j2")
+            .render(ctx).encode("utf-8"),
+        })
+        return files
+
+    @property
+    def is_regfb_model(self) -> bool:
+        """A model built by :func:`regfb_codegen.build` (it gets the firmware interface, the
+        golden vectors and the bare-metal targets); stand-in models get the plain C and Python."""
+        return all(n in self.model.functions for n in ("controller_tunable", "kinematics",
+                                                        "desired"))
 
     # -- Python -----------------------------------------------------------------------------
     @cached_property
@@ -818,6 +962,10 @@ class _Renderer:
                 for path, data in sorted(files.items())
             },
         }
+        if self.is_regfb_model:
+            from .firmware_report import measure_controller
+
+            manifest["cortex_m4"] = measure_controller(self.c_files, self.prefix)
         files["manifest.json"] = (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode(
             "utf-8"
         )

@@ -361,3 +361,60 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 if __name__ == "__main__":  # pragma: no cover
     raise SystemExit(main())
+
+
+# --------------------------------------------------------------------------------------------
+# measurement of a generated controller (manifest.json, README)
+
+#: Flags of the Cortex-M4 size/stack measurement (those of ``make test-cortex-m4``).
+CM4_MEASURE_FLAGS = (
+    "-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16", "-std=c99", "-O2",
+    "-ffunction-sections", "-fdata-sections", "-fstack-usage", "-fcallgraph-info=su",
+)
+
+
+def measure_controller(files: dict[str, bytes], prefix: str) -> dict[str, object]:
+    """``.text/.data/.bss`` of the controller's own objects (``<prefix>.c``, ``_core.c``,
+    ``_fw.c``) cross-compiled for Cortex-M4, double and float, and the worst stack use of
+    ``<prefix>_step`` and ``<prefix>_controller`` (frames along the deepest call chain, from
+    ``-fcallgraph-info``; library callees such as ``sinf`` are not included).
+
+    Returns ``{"measured": False, "reason": ...}`` when arm-none-eabi-gcc is not installed.
+    """
+    import shutil
+    import tempfile
+
+    gcc = cross_tool("gcc")
+    if shutil.which(gcc) is None or shutil.which(cross_tool("size")) is None:
+        return {"measured": False, "reason": f"{gcc} not installed"}
+    sources = [f"{prefix}.c", f"{prefix}_core.c", f"{prefix}_fw.c"]
+    out: dict[str, object] = {"measured": True, "flags": " ".join(CM4_MEASURE_FLAGS),
+                              "compiler": _run([gcc, "-dumpfullversion"]).strip()}
+    with tempfile.TemporaryDirectory(prefix="regfb-cm4-") as tmp:
+        for name, data in files.items():
+            if "/" not in name and name.endswith((".c", ".h")):
+                with open(os.path.join(tmp, name), "wb") as fh:
+                    fh.write(data)
+        for precision, extra in (("double", []), ("float", [f"-D{prefix.upper()}_SINGLE_PRECISION"])):
+            sub = os.path.join(tmp, precision)
+            os.makedirs(sub)
+            objs = []
+            for src in sources:
+                obj = os.path.join(sub, src[:-2] + ".o")
+                _run([gcc, *CM4_MEASURE_FLAGS, *extra, "-I", tmp, "-c", os.path.join(tmp, src),
+                      "-o", obj])
+                objs.append(obj)
+            sizes = [parse_size(o) for o in objs]
+            ci = [o[:-2] + ".ci" for o in objs]
+            stack = {}
+            for root in (f"{prefix}_step", f"{prefix}_controller"):
+                ws = worst_stack(root, ci)
+                stack[root] = {"bytes": ws["bytes"], "path": ws["path"],
+                               "library_callees_not_counted": ws["unresolved"]}
+            out[precision] = {
+                "text": sum(int(s["text"]) for s in sizes),  # type: ignore[call-overload]
+                "data": sum(int(s["data"]) for s in sizes),  # type: ignore[call-overload]
+                "bss": sum(int(s["bss"]) for s in sizes),  # type: ignore[call-overload]
+                "stack": stack,
+            }
+    return out

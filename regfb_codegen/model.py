@@ -46,10 +46,20 @@ if TYPE_CHECKING:  # pragma: no cover
 
     from .spec import Spec
 
-__all__ = ["Model", "GENERATED_FUNCTIONS"]
+__all__ = ["Model", "GENERATED_FUNCTIONS", "OPTIONAL_GENERATED_FUNCTIONS", "generated_names"]
 
-#: The functions written to C and Python by the code generator, in this order.
+#: The functions written to C and Python by the code generator (required).
 GENERATED_FUNCTIONS: tuple[str, ...] = ("controller", "diagnostics", "plant")
+#: Generated as well when the model has them (every model built by regfb does).
+OPTIONAL_GENERATED_FUNCTIONS: tuple[str, ...] = ("controller_tunable",)
+
+
+def generated_names(functions: Mapping[str, object]) -> tuple[str, ...]:
+    """Names of the functions to generate, in output order: the required ones and the optional
+    ones present in ``functions``."""
+    order = ("controller", "controller_tunable", "diagnostics", "plant")
+    present = set(GENERATED_FUNCTIONS) | {n for n in OPTIONAL_GENERATED_FUNCTIONS if n in functions}
+    return tuple(n for n in order if n in present)
 
 
 @dataclass(frozen=True)

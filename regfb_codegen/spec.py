@@ -255,10 +255,18 @@ class Simulation:
 
 @dataclass(frozen=True)
 class Codegen:
-    """Code-generation options: ``prefix`` of every C symbol (``<prefix>_controller`` ...)."""
+    """Code-generation options.
+
+    ``prefix`` of every C symbol (``<prefix>_controller`` ...); ``real``: the default precision of
+    the generated C (both compile from the same source, see the header); ``integrator`` of
+    theta_hat in the firmware ``step`` (explicit Euler or trapezoidal); ``gains``: the controller
+    gains baked in as constants or tunable at run time through the params struct.
+    """
 
     prefix: str
-    real: Literal["double"] = "double"
+    real: Literal["double", "float"] = "double"
+    integrator: Literal["euler", "trapezoidal"] = "euler"
+    gains: Literal["constant", "runtime"] = "constant"
 
 
 @dataclass(frozen=True)

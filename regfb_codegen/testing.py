@@ -147,6 +147,8 @@ def sample_inputs(
             v = np.array(model.theta_hat0) * rng.uniform(0.5, 1.5, (count, size))
         elif name == "theta":
             v = np.array(model.theta_true) * rng.uniform(0.5, 1.5, (count, size))
+        elif name == "gains":
+            v = np.array(model.gains) * rng.uniform(0.5, 1.5, (count, size))
         elif name == "pi":
             v = np.array(model.pi_true) * rng.uniform(0.9, 1.1, (count, size))
         elif name == "tau":

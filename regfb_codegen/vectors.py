@@ -8,7 +8,9 @@ The vectors are computed from the CasADi functions (the reference) at
   positions on every x-region, reference-region and weight-region boundary (planar 2-link arms,
   by inverse kinematics), and the tip exactly on x_d (where the task boundary switches, Eq. 27),
 
-plus a firmware step sequence (``init`` then ``step`` at the control rate) computed in Python with
+States where ``|det(I - J_x^+ A J_x)| < 0.05`` are left out: Eq. (53) is near-singular there
+(q̇_r unbounded, see the README), so the values say nothing about the generated code. Plus a
+firmware step sequence (``init`` then ``step`` at the control rate) computed in Python with
 the same update of theta_hat as the generated ``step``.
 """
 
@@ -34,6 +36,9 @@ class VectorSet:
     function: str
     inputs: tuple[tuple[str, np.ndarray], ...]
     outputs: tuple[tuple[str, np.ndarray], ...]
+    #: 1 for states on a discontinuity of the law (tip exactly on x_d, where the task boundary of
+    #: Eq. 27 switches and the Hessian of P_T jumps): compared in the double build only.
+    exact_only: tuple[int, ...] = ()
 
     @property
     def count(self) -> int:
@@ -103,6 +108,17 @@ def _on_desired(model: Model, count: int = 8) -> tuple[np.ndarray, np.ndarray] |
     return (np.array(qs), np.array(ts)) if qs else None
 
 
+def _det_b(model: Model, q: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """|det(I - J_x^+ A J_x)| of Eq. (53) at the states (q, t)."""
+    count = q.shape[0]
+    diag = model.functions["diagnostics"]
+    ins = {"q": q.T, "qd": np.zeros((model.n, count)), "t": t.reshape(1, -1),
+           "theta_hat": np.tile(np.array(model.theta_hat0).reshape(-1, 1), count),
+           "theta": np.tile(np.array(model.theta_true).reshape(-1, 1), count)}
+    out = diag.map(count)(*[ins[n] for n in diag.name_in()])
+    return np.abs(np.array(out[diag.name_out().index("det_B")]).ravel())
+
+
 def _outputs(model: Model, function: str, inputs: Sequence[np.ndarray]) -> list[np.ndarray]:
     f = model.functions[function]
     count = inputs[0].shape[0]
@@ -131,17 +147,22 @@ def golden_vectors(model: Model, functions: Sequence[str], random_count: int = 2
         else:
             ins = rnd
         on_xd = _on_desired(model) if {"q", "t"} <= set(f.name_in()) else None
+        flags = [0] * ins[0].shape[0]
         if on_xd is not None:  # the tip on x_d: the switch of the task boundary, Eq. (27)
             qs, ts = on_xd
             extra = sample_inputs(model, name, qs.shape[0], seed + 2, q=qs)
             extra[f.name_in().index("t")] = ts.reshape(-1, 1)
             ins = [np.vstack([a, b]) for a, b in zip(ins, extra, strict=True)]
+            flags += [1] * qs.shape[0]
         outs = _outputs(model, name, ins)
         keep = np.all([np.all(np.isfinite(o), axis=1) for o in outs], axis=0)
+        if {"q", "t"} <= set(f.name_in()):
+            keep &= _det_b(model, ins[f.name_in().index("q")], ins[f.name_in().index("t")]) >= 0.05
         sets.append(VectorSet(
             function=name,
             inputs=tuple(zip(f.name_in(), [a[keep] for a in ins], strict=True)),
             outputs=tuple(zip(f.name_out(), [o[keep] for o in outs], strict=True)),
+            exact_only=tuple(int(v) for v, k in zip(flags, keep, strict=True) if k),
         ))
     return sets
 

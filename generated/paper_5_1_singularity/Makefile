@@ -2,23 +2,34 @@
 # (spec sha256 53417037dadb5de2250b26d5a208ddf1802a16d48aa599cb7621078b199ade63).
 # Do not edit: regenerate with `regfb generate`.
 #
-# Builds libregfb_p51.a, libregfb_p51.so and the example into $(BUILD)/:
-#   make            # all
-#   make run        # build and run the example
-#   make CC=clang   # another compiler; CFLAGS=... to change the flags
+# Host builds (gcc by default; CC=clang works too):
+#   make                  static and shared library and the example into $(BUILD)/
+#   make run              build and run the example
+#   make test             golden vectors, double, tolerance 1e-12
+#   make test-float       golden vectors, float build (-DREGFB_P51_SINGLE_PRECISION), tolerance 2e-3
+#   make test-fenv        FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW trapping over vectors, random
+#                         and singular states
+#   make test-sanitize    golden vectors under AddressSanitizer + UndefinedBehaviorSanitizer
+#   make test-strict      every source with the strict flag set, double and float, gcc and clang
+#   make example-loop     1 kHz loop against the simulated robot (plain C), prints the tracking error
+# Bare metal (arm-none-eabi-gcc, qemu-system-arm):
+#   make test-cortex-m4   golden vectors on an emulated Cortex-M4 (mps2-an386), double and float
+#   make cm4-size         .text/.data/.bss;  make cm4-stack  worst stack use
 CC = gcc
 CFLAGS = -std=c99 -Wall -Wextra -Werror -pedantic -O2
+STRICT = -std=c99 -Wall -Wextra -Wpedantic -Wconversion -Wshadow -Wdouble-promotion -Werror -O2
 AR = ar
 ARFLAGS = rcs
 LDLIBS = -lm
 BUILD = build
 
-SOURCES = regfb_p51.c regfb_p51_core.c
-HEADERS = regfb_p51.h regfb_p51_core.h
+SOURCES = regfb_p51.c regfb_p51_core.c regfb_p51_fw.c
+HEADERS = regfb_p51.h regfb_p51_core.h regfb_p51_fw.h
 OBJECTS = $(SOURCES:%.c=$(BUILD)/%.o)
 PIC_OBJECTS = $(SOURCES:%.c=$(BUILD)/pic/%.o)
+TEST_HEADERS = test/test_checks.h test/regfb_p51_vectors.h
 
-.PHONY: all run clean
+.PHONY: all run clean test test-float test-fenv test-sanitize test-strict example-loop
 
 all: $(BUILD)/libregfb_p51.a $(BUILD)/libregfb_p51.so $(BUILD)/example
 
@@ -44,3 +55,57 @@ run: $(BUILD)/example
 
 clean:
 	rm -rf $(BUILD)
+
+# ---- golden vectors on the host
+$(BUILD)/test_double: $(SOURCES) $(HEADERS) test/test_runner.c $(TEST_HEADERS)
+	@mkdir -p $(@D)
+	$(CC) $(STRICT) -I. -Itest -o $@ $(SOURCES) test/test_runner.c $(LDLIBS)
+
+$(BUILD)/test_float: $(SOURCES) $(HEADERS) test/test_runner.c $(TEST_HEADERS)
+	@mkdir -p $(@D)
+	$(CC) $(STRICT) -DREGFB_P51_SINGLE_PRECISION -I. -Itest -o $@ $(SOURCES) test/test_runner.c $(LDLIBS)
+
+$(BUILD)/test_fenv: $(SOURCES) $(HEADERS) test/test_fenv.c $(TEST_HEADERS)
+	@mkdir -p $(@D)
+	$(CC) $(STRICT) -I. -Itest -o $@ $(SOURCES) test/test_fenv.c $(LDLIBS)
+
+$(BUILD)/test_sanitize: $(SOURCES) $(HEADERS) test/test_runner.c $(TEST_HEADERS)
+	@mkdir -p $(@D)
+	$(CC) $(STRICT) -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all \
+	  -fno-omit-frame-pointer -I. -Itest -o $@ $(SOURCES) test/test_runner.c $(LDLIBS)
+
+test: $(BUILD)/test_double
+	./$(BUILD)/test_double
+
+test-float: $(BUILD)/test_float
+	./$(BUILD)/test_float
+
+test-fenv: $(BUILD)/test_fenv
+	./$(BUILD)/test_fenv
+
+test-sanitize: $(BUILD)/test_sanitize
+	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ./$(BUILD)/test_sanitize
+
+test-strict:
+	@mkdir -p $(BUILD)/strict
+	for cc in gcc clang; do for prec in DOUBLE SINGLE; do \
+	  for f in $(SOURCES) example_main.c test/test_runner.c example/loop.c; do \
+	    $$cc $(STRICT) -DREGFB_P51_$${prec}_PRECISION -I. -Itest -c $$f -o $(BUILD)/strict/x.o || exit 1; \
+	  done; done; done
+
+# ---- the fixed-rate loop against the simulated robot
+$(BUILD)/example_loop: $(SOURCES) $(HEADERS) example/loop.c
+	@mkdir -p $(@D)
+	$(CC) $(STRICT) -I. -o $@ $(SOURCES) example/loop.c $(LDLIBS)
+
+example-loop: $(BUILD)/example_loop
+	./$(BUILD)/example_loop
+
+# ---- bare metal: Cortex-M4 on QEMU's mps2-an386 (see cortex_m4/Makefile.cm4)
+CM4_SOURCES = $(SOURCES) test/test_runner.c
+# newlib's libm is not glibc's (sin, cos, ... differ by an ulp or two), so the double vectors on
+# the target are held to 1e-9 instead of the host's 1e-12 (measured worst 7.7e-11, diagnostics.x
+# near the base where x cancels)
+CM4_DOUBLE_CFLAGS = -DREGFB_P51_TEST_TOL=1e-9
+CM4_CPPFLAGS = -I. -Itest -I$(CM4_DIR) -DCM4_REPORT_STACK=1
+include cortex_m4/Makefile.cm4

@@ -80,6 +80,54 @@ int32_t regfb_p51_controller(
     regfb_p51_real tau[2],
     regfb_p51_real theta_hat_dot[4]);
 
+/* Number of reals (regfb_p51_real) of each argument of regfb_p51_controller_tunable(). */
+#define REGFB_P51_CONTROLLER_TUNABLE_Q_SIZE 2
+#define REGFB_P51_CONTROLLER_TUNABLE_QD_SIZE 2
+#define REGFB_P51_CONTROLLER_TUNABLE_T_SIZE 1
+#define REGFB_P51_CONTROLLER_TUNABLE_THETA_HAT_SIZE 4
+#define REGFB_P51_CONTROLLER_TUNABLE_GAINS_SIZE 9
+#define REGFB_P51_CONTROLLER_TUNABLE_TAU_SIZE 2
+#define REGFB_P51_CONTROLLER_TUNABLE_THETA_HAT_DOT_SIZE 4
+
+/**
+ * regfb_p51_controller_tunable: The control law (54) and adaptation law (55) with the controller
+ * gains as an input (codegen.gains: runtime).
+ *
+ * Inputs (read only):
+ *   q[2]              joint angles q [rad]
+ *   qd[2]             joint velocities dq/dt [rad/s]
+ *   t                 time t [s]
+ *   theta_hat[4]      estimated base parameters theta_hat
+ *                       [0] IO1 + 0.13024881*m2
+ *                       [1] m2*cx2
+ *                       [2] m2*cy2
+ *                       [3] IO2
+ *   gains[9]          controller gains k_p, alpha_x, alpha_r, K_s (diagonal), L_d (diagonal)
+ *                       [0] k_p
+ *                       [1] alpha_x
+ *                       [2] alpha_r
+ *                       [3] K_s[0]
+ *                       [4] K_s[1]
+ *                       [5] L_d[0]
+ *                       [6] L_d[1]
+ *                       [7] L_d[2]
+ *                       [8] L_d[3]
+ * Outputs (written):
+ *   tau[2]            joint torques tau [N m]
+ *   theta_hat_dot[4]  adaptation law (55): d theta_hat / dt
+ *
+ * Returns 0 (it cannot fail).
+ * Work memory: 243 regfb_p51_real on the stack (in regfb_p51_core_controller_tunable), no heap.
+ */
+int32_t regfb_p51_controller_tunable(
+    const regfb_p51_real q[2],
+    const regfb_p51_real qd[2],
+    regfb_p51_real t,
+    const regfb_p51_real theta_hat[4],
+    const regfb_p51_real gains[9],
+    regfb_p51_real tau[2],
+    regfb_p51_real theta_hat_dot[4]);
+
 /* Number of reals (regfb_p51_real) of each argument of regfb_p51_diagnostics(). */
 #define REGFB_P51_DIAGNOSTICS_Q_SIZE 2
 #define REGFB_P51_DIAGNOSTICS_QD_SIZE 2

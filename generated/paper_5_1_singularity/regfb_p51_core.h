@@ -76,6 +76,40 @@ int32_t regfb_p51_core_controller(
     regfb_p51_real tau[2],
     regfb_p51_real theta_hat_dot[4]);
 
+#define REGFB_P51_CORE_CONTROLLER_TUNABLE_N_IN 5
+#define REGFB_P51_CORE_CONTROLLER_TUNABLE_N_OUT 2
+#define REGFB_P51_CORE_CONTROLLER_TUNABLE_SZ_W 243
+#define REGFB_P51_CORE_CONTROLLER_TUNABLE_Q_SIZE 2
+#define REGFB_P51_CORE_CONTROLLER_TUNABLE_QD_SIZE 2
+#define REGFB_P51_CORE_CONTROLLER_TUNABLE_T_SIZE 1
+#define REGFB_P51_CORE_CONTROLLER_TUNABLE_THETA_HAT_SIZE 4
+#define REGFB_P51_CORE_CONTROLLER_TUNABLE_GAINS_SIZE 9
+#define REGFB_P51_CORE_CONTROLLER_TUNABLE_TAU_SIZE 2
+#define REGFB_P51_CORE_CONTROLLER_TUNABLE_THETA_HAT_DOT_SIZE 4
+/*
+ * regfb_p51_core_controller_tunable: The control law (54) and adaptation law (55) with the
+ * controller gains as an input (codegen.gains: runtime).
+ *
+ * Inputs (read only):
+ *   q[2]  (REGFB_P51_CORE_CONTROLLER_TUNABLE_Q_SIZE)
+ *   qd[2]  (REGFB_P51_CORE_CONTROLLER_TUNABLE_QD_SIZE)
+ *   t[1]  (REGFB_P51_CORE_CONTROLLER_TUNABLE_T_SIZE)
+ *   theta_hat[4]  (REGFB_P51_CORE_CONTROLLER_TUNABLE_THETA_HAT_SIZE)
+ *   gains[9]  (REGFB_P51_CORE_CONTROLLER_TUNABLE_GAINS_SIZE)
+ * Outputs (written):
+ *   tau[2]  (REGFB_P51_CORE_CONTROLLER_TUNABLE_TAU_SIZE)
+ *   theta_hat_dot[4]  (REGFB_P51_CORE_CONTROLLER_TUNABLE_THETA_HAT_DOT_SIZE)
+ * Returns 0. Stack: REGFB_P51_CORE_CONTROLLER_TUNABLE_SZ_W reals (w_), no heap.
+ */
+int32_t regfb_p51_core_controller_tunable(
+    const regfb_p51_real q[2],
+    const regfb_p51_real qd[2],
+    const regfb_p51_real t[1],
+    const regfb_p51_real theta_hat[4],
+    const regfb_p51_real gains[9],
+    regfb_p51_real tau[2],
+    regfb_p51_real theta_hat_dot[4]);
+
 #define REGFB_P51_CORE_DIAGNOSTICS_N_IN 5
 #define REGFB_P51_CORE_DIAGNOSTICS_N_OUT 13
 #define REGFB_P51_CORE_DIAGNOSTICS_SZ_W 67

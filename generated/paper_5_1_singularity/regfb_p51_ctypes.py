@@ -27,6 +27,7 @@ __all__ = [
     "find_library",
     "load",
     "controller",
+    "controller_tunable",
     "diagnostics",
     "plant",
 ]
@@ -40,6 +41,7 @@ LIBRARY_ENV = "REGFB_P51_LIBRARY"
 #: Function name -> (C symbol, inputs, outputs); inputs/outputs are tuples of (name, numel).
 SIGNATURES = {
     "controller": ("regfb_p51_controller", (("q", 2), ("qd", 2), ("t", 1), ("theta_hat", 4)), (("tau", 2), ("theta_hat_dot", 4))),
+    "controller_tunable": ("regfb_p51_controller_tunable", (("q", 2), ("qd", 2), ("t", 1), ("theta_hat", 4), ("gains", 9)), (("tau", 2), ("theta_hat_dot", 4))),
     "diagnostics": ("regfb_p51_diagnostics", (("q", 2), ("qd", 2), ("t", 1), ("theta_hat", 4), ("theta", 4)), (("x", 2), ("x_d", 2), ("x_d_nominal", 2), ("w", 1), ("de_x", 2), ("de_r", 2), ("s", 2), ("qd_r", 2), ("V", 1), ("Vdot", 1), ("r_active", 1), ("x_active", 1), ("det_B", 1))),
     "plant": ("regfb_p51_plant", (("q", 2), ("qd", 2), ("tau", 2), ("pi", 8)), (("qdd", 2),)),
 }
@@ -50,6 +52,7 @@ _A1 = _D * 1
 _A2 = _D * 2
 _A4 = _D * 4
 _A8 = _D * 8
+_A9 = _D * 9
 _HERE = _os.path.dirname(_os.path.abspath(__file__))
 
 
@@ -148,6 +151,7 @@ class Library:
             cfun.restype = _ct.c_int
             self._cfuns[name] = cfun
         self._controller = self._cfuns["controller"]
+        self._controller_tunable = self._cfuns["controller_tunable"]
         self._diagnostics = self._cfuns["diagnostics"]
         self._plant = self._cfuns["plant"]
 
@@ -192,6 +196,57 @@ class Library:
         )
         if status_:
             raise RuntimeError(f"regfb_p51_controller returned status {status_}")
+        return (tau_[:], theta_hat_dot_[:])
+
+    def controller_tunable(self, q, qd, t, theta_hat, gains):
+        """The control law (54) and adaptation law (55) with the controller gains as an input (codegen.gains: runtime).
+
+        Parameters
+        ----------
+        q : sequence of 2 float
+            joint angles q [rad].
+        qd : sequence of 2 float
+            joint velocities dq/dt [rad/s].
+        t : float
+            time t [s].
+        theta_hat : sequence of 4 float
+            estimated base parameters theta_hat.
+            [0] IO1 + 0.13024881*m2
+            [1] m2*cx2
+            [2] m2*cy2
+            [3] IO2
+        gains : sequence of 9 float
+            controller gains k_p, alpha_x, alpha_r, K_s (diagonal), L_d (diagonal).
+            [0] k_p
+            [1] alpha_x
+            [2] alpha_r
+            [3] K_s[0]
+            [4] K_s[1]
+            [5] L_d[0]
+            [6] L_d[1]
+            [7] L_d[2]
+            [8] L_d[3]
+
+        Returns
+        -------
+        tau : list of 2 float
+            joint torques tau [N m].
+        theta_hat_dot : list of 4 float
+            adaptation law (55): d theta_hat / dt.
+        """
+        tau_ = _A2()
+        theta_hat_dot_ = _A4()
+        status_ = self._controller_tunable(
+            _array(q, _A2, "controller_tunable: q"),
+            _array(qd, _A2, "controller_tunable: qd"),
+            t,
+            _array(theta_hat, _A4, "controller_tunable: theta_hat"),
+            _array(gains, _A9, "controller_tunable: gains"),
+            tau_,
+            theta_hat_dot_,
+        )
+        if status_:
+            raise RuntimeError(f"regfb_p51_controller_tunable returned status {status_}")
         return (tau_[:], theta_hat_dot_[:])
 
     def diagnostics(self, q, qd, t, theta_hat, theta):
@@ -365,6 +420,45 @@ def controller(q, qd, t, theta_hat):
         adaptation law (55): d theta_hat / dt.
     """
     return _library().controller(q, qd, t, theta_hat)
+
+
+def controller_tunable(q, qd, t, theta_hat, gains):
+    """The control law (54) and adaptation law (55) with the controller gains as an input (codegen.gains: runtime).
+
+    Parameters
+    ----------
+    q : sequence of 2 float
+        joint angles q [rad].
+    qd : sequence of 2 float
+        joint velocities dq/dt [rad/s].
+    t : float
+        time t [s].
+    theta_hat : sequence of 4 float
+        estimated base parameters theta_hat.
+        [0] IO1 + 0.13024881*m2
+        [1] m2*cx2
+        [2] m2*cy2
+        [3] IO2
+    gains : sequence of 9 float
+        controller gains k_p, alpha_x, alpha_r, K_s (diagonal), L_d (diagonal).
+        [0] k_p
+        [1] alpha_x
+        [2] alpha_r
+        [3] K_s[0]
+        [4] K_s[1]
+        [5] L_d[0]
+        [6] L_d[1]
+        [7] L_d[2]
+        [8] L_d[3]
+
+    Returns
+    -------
+    tau : list of 2 float
+        joint torques tau [N m].
+    theta_hat_dot : list of 4 float
+        adaptation law (55): d theta_hat / dt.
+    """
+    return _library().controller_tunable(q, qd, t, theta_hat, gains)
 
 
 def diagnostics(q, qd, t, theta_hat, theta):
