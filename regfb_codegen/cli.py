@@ -38,6 +38,9 @@ def _parser() -> argparse.ArgumentParser:
                    "folder (several specs); default generated/<spec name>")
     g.add_argument("--check", action="store_true",
                    help="do not write; exit 1 if the files on disk differ from what would be generated")
+    g.add_argument("--real", choices=["double", "float"],
+                   help="default precision of the generated C (overrides codegen.real; both "
+                   "precisions compile from the same source)")
 
     s = sub.add_parser("simulate", help="closed-loop simulation of a spec")
     s.add_argument("spec", metavar="SPEC")
@@ -56,17 +59,22 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _load(path: str) -> Any:
+def _load(path: str, real: str | None = None) -> Any:
+    import dataclasses
+
     from .controller import build
     from .spec import load_spec
 
-    return build(load_spec(path))
+    spec = load_spec(path)
+    if real is not None:
+        spec = dataclasses.replace(spec, codegen=dataclasses.replace(spec.codegen, real=real))
+    return build(spec)
 
 
 def _cmd_generate(args: argparse.Namespace) -> int:
     from . import codegen
 
-    models = [_load(p) for p in args.specs]  # validate every spec before writing anything
+    models = [_load(p, args.real) for p in args.specs]  # validate every spec before writing
     names = [m.name for m in models]
     dup = {n for n in names if names.count(n) > 1}
     if dup:

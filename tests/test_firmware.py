@@ -148,3 +148,30 @@ def test_runtime_gains_and_trapezoidal_variant(tmp_path):
     errs = _errors(make(out, "test"))
     assert errs["step.theta_hat"] == 0.0 and errs["step.tau"] == 0.0
     make(out, "test-float")
+
+
+def test_cmake_install_and_find_package(folder, tmp_path):
+    b, prefix, app, ab = tmp_path / "b", tmp_path / "inst", tmp_path / "app", tmp_path / "ab"
+    app.mkdir()
+    (app / "main.c").write_text('#include "regfb_p51_fw.h"\nint main(void) { regfb_p51_params '
+                                "p = REGFB_P51_PARAMS_DEFAULT; regfb_p51_state s;\n"
+                                "  return regfb_p51_init(&s, &p); }\n")
+    (app / "CMakeLists.txt").write_text(
+        "cmake_minimum_required(VERSION 3.13)\nproject(app C)\nfind_package(regfb_p51 REQUIRED)\n"
+        "add_executable(app main.c)\ntarget_link_libraries(app PRIVATE regfb::regfb_p51)\n")
+    for cmd in (["cmake", "-S", str(folder), "-B", str(b), "-DBUILD_TESTING=OFF"],
+                ["cmake", "--build", str(b)], ["cmake", "--install", str(b), "--prefix", str(prefix)],
+                ["cmake", "-S", str(app), "-B", str(ab), f"-DCMAKE_PREFIX_PATH={prefix}"],
+                ["cmake", "--build", str(ab)], [str(ab / "app")]):
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+        assert p.returncode == 0, " ".join(cmd) + "\n" + p.stdout + p.stderr
+
+
+def test_generate_real_float_on_the_command_line(tmp_path):
+    out = tmp_path / "f"
+    p = subprocess.run(["python3", "-m", "regfb_codegen", "generate", "--real", "float",
+                        str(ROOT / "specs" / "paper_5_1_singularity.yaml"), "-o", str(out)],
+                       capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert p.returncode == 0, p.stderr
+    out_text = make(out, "test")  # no macro: the header's default is now float
+    assert "float build" in out_text and "PASSED" in out_text
