@@ -32,6 +32,7 @@ __all__ = [
     "singular_configurations",
     "compare_with_symbolic",
     "check_jacobian_fd",
+    "fd_comparison",
     "central_difference",
     "casadi_callable",
 ]
@@ -252,6 +253,7 @@ def check_jacobian_fd(
     points: Sequence[float] | np.ndarray,
     h: float = 1e-6,
     name: str = "jacobian",
+    order: int = 2,
 ) -> Comparison:
     """Compare a Jacobian (symbolic or generated callable) with central differences of ``f``.
 
@@ -259,14 +261,25 @@ def check_jacobian_fd(
     the module docstring, taken over all points together.
     """
     pts = np.atleast_2d(np.asarray(points, dtype=float))
+    return fd_comparison(name, [(f, jac, p) for p in pts], h=h, order=order)
+
+
+def fd_comparison(
+    name: str,
+    cases: Sequence[tuple[Callable[[np.ndarray], Any], Callable[[np.ndarray], Any], np.ndarray]],
+    h: float = 1e-6,
+    order: int = 2,
+) -> Comparison:
+    """Jacobians against central differences over many cases ``(f, jac, point)`` (each its own
+    function, e.g. with other inputs fixed), with one error scale for all of them."""
     fd, an = [], []
-    for p in pts:
-        d = central_difference(f, p, h)
+    for f, jac, p in cases:
+        d = central_difference(f, p, h, order)
         fd.append(d.ravel())
         an.append(np.asarray(jac(p), dtype=float).reshape(d.shape).ravel())
     fd_a, an_a = np.array(fd), np.array(an)
     err = relative_error(an_a, fd_a)
-    cmp = Comparison(name=name, samples=len(pts))
+    cmp = Comparison(name=name, samples=len(cases))
     cmp.max_error[name] = float(err.max()) if err.size else 0.0
     cmp.worst_sample[name] = int(np.argmax(err.max(axis=1))) if err.size else 0
     cmp.nonfinite = int(np.sum(~np.isfinite(an_a)))

@@ -26,9 +26,8 @@ from .model import Model, generated_names
 from .testing import (
     Comparison,
     casadi_callable,
-    central_difference,
     compare_with_symbolic,
-    relative_error,
+    fd_comparison,
     sample_inputs,
     singular_configurations,
 )
@@ -94,19 +93,8 @@ def _fd_compare(
     name: str,
     cases: list[tuple[Callable[[np.ndarray], Any], Callable[[np.ndarray], Any], np.ndarray]],
 ) -> Comparison:
-    """One comparison over many points: ``(f, jac, point)`` per case, a single error scale."""
-    fd, an = [], []
-    for f, jac, p in cases:
-        d = central_difference(f, p, h=1e-5, order=4)
-        fd.append(d.ravel())
-        an.append(np.asarray(jac(p), dtype=float).reshape(d.shape).ravel())
-    fd_a, an_a = np.array(fd), np.array(an)
-    err = relative_error(an_a, fd_a)
-    c = Comparison(name=name, samples=len(cases))
-    c.max_error[name] = float(err.max()) if err.size else 0.0
-    c.worst_sample[name] = int(np.argmax(err.max(axis=1))) if err.size else 0
-    c.nonfinite = int(np.sum(~np.isfinite(an_a)))
-    return c
+    """Five-point differences with step 1e-5 (see the module docstring)."""
+    return fd_comparison(name, cases, h=1e-5, order=4)
 
 
 def _fd_checks(model: Model, count: int, seed: int) -> tuple[dict[str, Comparison], int]:
