@@ -116,3 +116,12 @@ class Model:
 
     def __getitem__(self, name: str) -> casadi.Function:
         return self.functions[name]
+
+    def backend(self, kind: str = "c", generated_dir: object = None) -> object:
+        """The generated callables: ``"python"`` (the generated pure-Python module), ``"c"``
+        (the generated C through ctypes) or ``"symbolic"``; see
+        :func:`regfb_codegen.backends.load_backend`. ``model.backend("c").controller(q, qd, t,
+        theta_hat)`` returns ``(tau, theta_hat_dot)``."""
+        from .backends import load_backend
+
+        return load_backend(self, kind, generated_dir)

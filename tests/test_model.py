@@ -65,3 +65,11 @@ def test_base_parameters_are_deterministic_and_identifiable(model):
     K = np.array(model.base_matrix)
     assert np.linalg.matrix_rank(K) == model.p
     np.testing.assert_allclose(K @ np.array(model.pi_true), model.theta_true, rtol=1e-15)
+
+
+def test_model_exposes_the_generated_callables(model):
+    q, qd, t, th = [1.6, 0.03], [0.1, 0.0], 0.5, list(model.theta_hat0)
+    ref = np.array(model["controller"](q, qd, t, th)[0]).ravel()
+    for kind in ("python", "c"):
+        out = model.backend(kind, "generated/paper_5_1_singularity").controller(q, qd, t, th)
+        assert np.array_equal(out.tau, ref)
