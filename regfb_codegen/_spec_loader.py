@@ -20,6 +20,7 @@ import re
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
 import yaml
 
 from .errors import ExpressionError, SpecError
@@ -31,6 +32,7 @@ from .spec import (
     Controller,
     DesiredExternal,
     DesiredInternal,
+    DHLink,
     ExpressionRegion,
     Feature,
     JointRegion,
@@ -449,6 +451,7 @@ class _Builder:
         self.why_r = ""
         self.why_x = ""
         self.r_kind = "joint"
+        self.robot_kind = "planar"
 
     # -- top level ------------------------------------------------------------------------
     def build(self) -> dict[str, Any]:
@@ -503,9 +506,30 @@ class _Builder:
     # -- robot ----------------------------------------------------------------------------
     def robot(self, value: Any) -> Robot:
         c = self.c
-        m = c.mapping(value, "robot", ("kind", "links", "gravity"))
-        kind = c.choice(m["kind"], "robot.kind", ("planar",))
+        kind0 = value.get("kind") if isinstance(value, dict) else None
+        optional = ("base",) if kind0 == "dh" else ()
+        m = c.mapping(value, "robot", ("kind", "links", "gravity"), optional)
+        kind = c.choice(m["kind"], "robot.kind", ("planar", "dh"))
+        self.robot_kind = kind
         links_raw = c.list_(m["links"], "robot.links", what="link mappings", min_length=1)
+        if kind == "dh":
+            dh_links = tuple(self._dh_link(item, f"robot.links[{i}]")
+                             for i, item in enumerate(links_raw))
+            gravity = c.vector(m["gravity"], "robot.gravity", "gravity", length=3,
+                               why=" (x, y and z in the world frame)")
+            base = (0.0,) * 6
+            if "base" in m:
+                bm = c.mapping(m["base"], "robot.base", (), ("xyz", "rpy"),
+                               " (the pose of DH frame 0 in the world frame)")
+                xyz = (c.vector(bm["xyz"], "robot.base.xyz", "xyz", length=3,
+                                why=" (the origin of frame 0 in the world frame)")
+                       if "xyz" in bm else (0.0,) * 3)
+                rpy = (c.vector(bm["rpy"], "robot.base.rpy", "rpy", length=3,
+                                why=" (roll, pitch, yaw: R = Rz(yaw) Ry(pitch) Rx(roll))")
+                       if "rpy" in bm else (0.0,) * 3)
+                base = (*xyz, *rpy)
+            self.n = len(dh_links)
+            return Robot(kind="dh", links=dh_links, gravity=gravity, base=base)
         links = []
         for i, item in enumerate(links_raw):
             p = f"robot.links[{i}]"
@@ -522,6 +546,44 @@ class _Builder:
         self.n = len(links)
         return Robot(kind=kind, links=tuple(links), gravity=gravity)  # type: ignore[arg-type]
 
+    def _dh_link(self, value: Any, p: str) -> DHLink:
+        c = self.c
+        lm = c.mapping(value, p, ("a", "alpha", "d", "mass", "com", "inertia"),
+                       ("theta_offset", "joint"), what=" (a DH link)")
+        joint: Any = c.choice(lm.get("joint", "revolute"), f"{p}.joint", ("revolute", "prismatic"))
+        mass, com, inertia = self._inertial3(lm, p)
+        return DHLink(
+            a=c.number(lm["a"], f"{p}.a", "a"),
+            alpha=c.number(lm["alpha"], f"{p}.alpha", "alpha"),
+            d=c.number(lm["d"], f"{p}.d", "d"),
+            theta_offset=c.number(lm.get("theta_offset", 0.0), f"{p}.theta_offset",
+                                  "theta_offset"),
+            joint=joint, mass=mass, com=com, inertia=inertia,
+        )
+
+    def _inertial3(self, lm: dict[str, Any], p: str) -> tuple[
+            float, tuple[float, float, float], tuple[float, float, float, float, float, float]]:
+        """Mass, 3-D COM and the 6 inertia entries of a spatial link, the tensor checked to be
+        positive definite and to satisfy the triangle inequalities of a rigid body."""
+        c = self.c
+        mass = c.number(lm["mass"], f"{p}.mass", "mass", gt=0)
+        v = c.vector(lm["com"], f"{p}.com", "com", length=3, why=" (x, y, z in the link frame)")
+        com = (v[0], v[1], v[2])
+        iv = c.vector(lm["inertia"], f"{p}.inertia", "inertia", length=6,
+                      why=" (Ixx, Iyy, Izz, Ixy, Ixz, Iyz about the centre of mass, link frame)")
+        ixx, iyy, izz, ixy, ixz, iyz = iv
+        ten = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+        eig = np.linalg.eigvalsh(ten)
+        tol = 1e-12 * max(1.0, float(np.abs(eig).max()))
+        if eig.min() <= 0 or eig[0] + eig[1] < eig[2] - tol:
+            raise c.error(
+                f"{p}.inertia",
+                "expected the inertia tensor of a rigid body (positive definite, principal "
+                "moments satisfying the triangle inequality), found principal moments "
+                + ", ".join(_fmt(float(e)) for e in eig),
+            )
+        return mass, com, (ixx, iyy, izz, ixy, ixz, iyz)
+
     def _pair(self, value: Any, path: str, name: str) -> tuple[float, float]:
         v = self.c.vector(value, path, name, length=2, why=" (x and y in the plane)")
         return (v[0], v[1])
@@ -530,33 +592,40 @@ class _Builder:
     def task(self, value: Any) -> tuple[TaskVariable, TaskVariable]:
         c = self.c
         m = c.mapping(value, "task", ("r", "x"))
+        spatial = self.robot_kind == "dh"
+        dim_p = 3 if spatial else 2
         out = []
         for sym in ("r", "x"):
             p = f"task.{sym}"
             tm = c.mapping(m[sym], p, ("kind",), ("tool",), f" (task variable {sym})")
             kind = c.choice(tm["kind"], f"{p}.kind", ("joint", "cartesian"))
-            tool: tuple[float, float] = (0.0, 0.0)
+            tool: tuple[float, ...] = (0.0,) * dim_p
             if "tool" in tm:
                 if kind != "cartesian":
                     raise c.error(
                         f"{p}.tool",
                         f"a tool offset is only used with kind 'cartesian', found kind '{kind}'",
                     )
-                tool = self._pair(tm["tool"], f"{p}.tool", "tool")
+                if spatial:
+                    tool = c.vector(tm["tool"], f"{p}.tool", "tool", length=3,
+                                    why=" (x, y, z in the last DH frame)")
+                else:
+                    tool = self._pair(tm["tool"], f"{p}.tool", "tool")
             out.append(TaskVariable(kind=kind, tool=tool))  # type: ignore[arg-type]
         r, x = out
         self.r_kind = r.kind
-        self.dim_r = self.n if r.kind == "joint" else 2
-        self.dim_x = self.n if x.kind == "joint" else 2
+        self.dim_r = self.n if r.kind == "joint" else dim_p
+        self.dim_x = self.n if x.kind == "joint" else dim_p
+        point = ("a 3-D point (DH robot)" if spatial else "a point in the plane")
         self.why_r = (
             f" (one per component of r = q: {self.n} joints)"
             if r.kind == "joint"
-            else " (one per component of r: kind 'cartesian' is a point in the plane)"
+            else f" (one per component of r: kind 'cartesian' is {point})"
         )
         self.why_x = (
             f" (one per component of x = q: {self.n} joints)"
             if x.kind == "joint"
-            else " (one per component of x: kind 'cartesian' is a point in the plane)"
+            else f" (one per component of x: kind 'cartesian' is {point})"
         )
         return r, x
 
@@ -897,6 +966,10 @@ class _Builder:
             for i, item in enumerate(items):
                 p = f"simulation.plant[{i}]"
                 pm = c.mapping(item, p, ("mass", "com", "inertia"), what=" (a plant link)")
+                if robot.kind == "dh":
+                    mass, com, inertia = self._inertial3(pm, p)
+                    plant.append(PlantLink(mass=mass, com=com, inertia=inertia))
+                    continue
                 plant.append(
                     PlantLink(
                         mass=c.number(pm["mass"], f"{p}.mass", "mass", gt=0),

@@ -32,7 +32,11 @@ from .model import Model
 from .potentials import desired_potential, reaching_potential
 from .regions import reaching_components, task_boundary, weight
 from .robot import (
+    DH_DEFAULT_FORMULATION,
     base_parameters,
+    dh_dynamics,
+    dh_standard_parameter_names,
+    dh_standard_parameters,
     planar_dynamics,
     standard_parameter_names,
     standard_parameters,
@@ -74,13 +78,16 @@ def _diag(values: Sequence[float], n: int, spec: Spec, key: str) -> ca.DM:
     return ca.diag(ca.DM(vals))
 
 
-def build(spec: Spec) -> Model:
+def build(spec: Spec, *, dh_formulation: str | None = None) -> Model:
     """Build the symbolic model of a spec (Eqs. 1-59) and freeze it.
 
     Parameters
     ----------
     spec : Spec
         A validated spec (:func:`regfb_codegen.load_spec`).
+    dh_formulation : str, optional
+        Dynamics formulation of a DH robot (``rnea`` or ``jacobian``,
+        :data:`regfb_codegen.robot.DH_FORMULATIONS`); default the smaller one, ``rnea``.
 
     Returns
     -------
@@ -173,10 +180,15 @@ def build(spec: Spec) -> Model:
     PR_q, der_q = f_pot_r(r_q)
 
     # ---- dynamics and regressor, Eqs. (1)-(2)
-    if robot.kind != "planar":  # pragma: no cover - the loader admits planar only
-        raise spec.error("robot.kind", "only planar chains are supported")
-    dyn = planar_dynamics(robot)
-    pi_names = standard_parameter_names(n)
+    spatial = robot.kind == "dh"
+    if spatial:
+        dyn = dh_dynamics(robot, dh_formulation or DH_DEFAULT_FORMULATION)
+        pi_names = dh_standard_parameter_names(n)
+    elif robot.kind == "planar":
+        dyn = planar_dynamics(robot)
+        pi_names = standard_parameter_names(n)
+    else:  # pragma: no cover - the loader admits planar and dh only
+        raise spec.error("robot.kind", f"unsupported robot kind {robot.kind!r}")
     keep, K, theta_names = base_parameters(dyn, pi_names)
     p = len(keep)
     Yb = dyn.Y[:, keep]
@@ -187,7 +199,10 @@ def build(spec: Spec) -> Model:
         "dynamics", [dyn.q, dyn.qd, dyn.pi], [dyn.M, dyn.C, dyn.g], ["q", "qd", "pi"], ["M", "C", "g"]
     )
     tau_in = ca.SX.sym("tau", n)
-    qdd = ca.mtimes(small_inverse(dyn.M), tau_in - ca.mtimes(dyn.C, dyn.qd) - dyn.g)
+    if spatial and n > 3:
+        qdd = ca.solve(dyn.M, tau_in - ca.mtimes(dyn.C, dyn.qd) - dyn.g)
+    else:
+        qdd = ca.mtimes(small_inverse(dyn.M), tau_in - ca.mtimes(dyn.C, dyn.qd) - dyn.g)
     f_plant = ca.Function(
         "plant", [dyn.q, dyn.qd, tau_in, dyn.pi], [qdd], ["q", "qd", "tau", "pi"], ["qdd"]
     )
@@ -198,7 +213,14 @@ def build(spec: Spec) -> Model:
     G_safe = ca.if_else(active, G, ca.SX.eye(nx))
     Jp = ca.mtimes(Jx_q.T, small_inverse(G_safe))
     B = ca.SX.eye(n) - ca.mtimes([Jp, A_q, Jx_q])
-    B_inv = small_inverse(B)
+    if spatial:
+        # Woodbury: (I_n - U V)^-1 = I_n + U (I_nx - V U)^-1 V with U = J_x^+, V = A J_x: an
+        # nx x nx inverse instead of n x n (exact; det(I_n - U V) = det(I_nx - V U)).
+        AJ = ca.mtimes(A_q, Jx_q)
+        B_small = ca.SX.eye(nx) - ca.mtimes(AJ, Jp)
+        B_inv = ca.SX.eye(n) + ca.mtimes([Jp, small_inverse(B_small), AJ])
+    else:
+        B_inv = small_inverse(B)
     th_hat = ca.SX.sym("theta_hat", p)
     Ld = _diag(spec.adaptation.L_d, p, spec, "adaptation.L_d")
 
@@ -206,7 +228,10 @@ def build(spec: Spec) -> Model:
         """Eqs. (53)-(55) for given gains (numbers, or symbols for the tunable controller)."""
         rhs = ca.mtimes(Jp, xdf_q) - ax_ * ca.mtimes(Jx_q.T, dex_q) - ar_ * ca.mtimes(Jr_q.T, der_q)
         qd_r_ = ca.mtimes(B_inv, rhs)
-        qdd_r_ = ca.mtimes(ca.jacobian(qd_r_, q), qd) + ca.jacobian(qd_r_, t)
+        if spatial:  # directional derivative (forward AD) instead of the full Jacobian
+            qdd_r_ = ca.jtimes(qd_r_, ca.vertcat(q, t), ca.vertcat(qd, 1))
+        else:
+            qdd_r_ = ca.mtimes(ca.jacobian(qd_r_, q), qd) + ca.jacobian(qd_r_, t)
         s_ = qd - qd_r_
         Y_ = f_reg(q, qd, qd_r_, qdd_r_)
         v_ = ax_ * ca.mtimes(Jx_q.T, dex_q) + ar_ * ca.mtimes(Jr_q.T, der_q)
@@ -249,7 +274,10 @@ def build(spec: Spec) -> Model:
     )
     r_act = ca.if_else(ca.norm_inf(der_q) > 0, 1, 0)
     x_act = ca.if_else(ca.norm_inf(dex_q) > 0, 1, 0)
-    det_B = ca.det(B) if n <= 3 else ca.SX(float("nan"))
+    if spatial:
+        det_B = ca.det(B_small) if nx <= 3 else ca.SX(float("nan"))
+    else:
+        det_B = ca.det(B) if n <= 3 else ca.SX(float("nan"))
     f_diag = ca.Function(
         "diagnostics",
         [q, qd, t, th_hat, th],
@@ -265,8 +293,9 @@ def build(spec: Spec) -> Model:
                   f_qd_ref, f_qdd_ref, f_reg, f_dyn, f_lyap, f_ctl_tunable)
     }
 
-    pi_nom = standard_parameters(robot.links)
-    pi_true = standard_parameters(spec.simulation.plant)
+    std = dh_standard_parameters if spatial else standard_parameters
+    pi_nom = std(robot.links)
+    pi_true = std(spec.simulation.plant)
     if spec.adaptation.theta0 is None:
         theta0 = K @ pi_nom
     else:

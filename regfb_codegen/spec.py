@@ -19,6 +19,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = [
     "Link",
+    "DHLink",
     "Robot",
     "TaskVariable",
     "JointRegion",
@@ -59,12 +60,41 @@ class Link:
 
 
 @dataclass(frozen=True)
-class Robot:
-    """The robot: ``kind`` is ``"planar"`` (revolute joints about z, links in the x-y plane)."""
+class DHLink:
+    """One link of a spatial serial chain in standard Denavit-Hartenberg parameters.
 
-    kind: Literal["planar"]
-    links: tuple[Link, ...]
-    gravity: tuple[float, float]  # [m/s^2] in the plane of motion; (0, 0) for a horizontal SCARA
+    Frame i follows frame i-1 by ``Rot_z(theta) Trans_z(d) Trans_x(a) Rot_x(alpha)``; joint i
+    moves about / along ``z_{i-1}``: ``theta = q_i + theta_offset`` (revolute) or
+    ``d = q_i + d`` (prismatic, ``theta = theta_offset``). ``a``, ``d`` [m], ``alpha``,
+    ``theta_offset`` [rad]; ``mass`` [kg]; ``com`` [m] centre of mass in link frame i;
+    ``inertia`` [kg m^2] ``(Ixx, Iyy, Izz, Ixy, Ixz, Iyz)`` about the centre of mass, axes of
+    link frame i.
+    """
+
+    a: float
+    alpha: float
+    d: float
+    theta_offset: float
+    joint: Literal["revolute", "prismatic"]
+    mass: float
+    com: tuple[float, float, float]
+    inertia: tuple[float, float, float, float, float, float]
+
+
+@dataclass(frozen=True)
+class Robot:
+    """The robot: ``kind`` is ``"planar"`` (revolute joints about z, links in the x-y plane) or
+    ``"dh"`` (a spatial serial chain in standard Denavit-Hartenberg parameters).
+
+    ``gravity`` has 2 components for ``planar`` (in the plane of motion) and 3 for ``dh`` (world
+    frame). ``base`` (``dh`` only) is the pose of frame 0 in the world frame:
+    ``(x, y, z, roll, pitch, yaw)``, rotation ``Rz(yaw) Ry(pitch) Rx(roll)``.
+    """
+
+    kind: Literal["planar", "dh"]
+    links: tuple[Link, ...] | tuple[DHLink, ...]
+    gravity: tuple[float, ...]  # [m/s^2]; (0, 0) for a horizontal SCARA
+    base: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
     @property
     def n(self) -> int:
@@ -73,13 +103,15 @@ class Robot:
 
 @dataclass(frozen=True)
 class TaskVariable:
-    """A task variable, Eqs. (3)-(6): ``joint`` (r = q) or ``cartesian`` (tool point in the plane).
+    """A task variable, Eqs. (3)-(6): ``joint`` (r = q) or ``cartesian`` (the tool point: in the
+    plane for a planar robot, 3-D for a DH robot).
 
-    ``tool`` [m] is the tool offset in the frame of the last link (cartesian only).
+    ``tool`` [m] is the tool offset in the frame of the last link (cartesian only; 2 components
+    for a planar robot, 3 for a DH robot).
     """
 
     kind: Literal["joint", "cartesian"]
-    tool: tuple[float, float] = (0.0, 0.0)
+    tool: tuple[float, ...] = (0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -229,11 +261,12 @@ class Adaptation:
 
 @dataclass(frozen=True)
 class PlantLink:
-    """True inertial parameters of one link of the simulated plant (units as in :class:`Link`)."""
+    """True inertial parameters of one link of the simulated plant (units as in :class:`Link`;
+    for a DH robot as in :class:`DHLink`: ``com`` 3 numbers, ``inertia`` 6 numbers)."""
 
     mass: float
-    com: tuple[float, float]
-    inertia: float
+    com: tuple[float, ...]
+    inertia: float | tuple[float, ...]
 
 
 @dataclass(frozen=True)

@@ -65,7 +65,8 @@ def boundary_configurations(model: Model, per_boundary: int = 4, seed: int = 2) 
                     q = rng.uniform(-np.pi, np.pi, n)
                     q[reg.joint - 1] = edge
                     out.append(q)
-    if n == 2 and spec.x.kind == "cartesian" and spec.x.tool == (0.0, 0.0):
+    if (n == 2 and spec.robot.kind == "planar" and spec.x.kind == "cartesian"
+            and spec.x.tool == (0.0, 0.0)):
         l1, l2 = (lk.length for lk in spec.robot.links)
         radii: list[float] = []
         for ft in spec.features:
@@ -88,7 +89,8 @@ def boundary_configurations(model: Model, per_boundary: int = 4, seed: int = 2) 
 def _on_desired(model: Model, count: int = 8) -> tuple[np.ndarray, np.ndarray] | None:
     """States with the tip on the nominal desired point x_dn(t) (planar 2-link arms)."""
     spec = model.spec
-    if model.n != 2 or spec.x.kind != "cartesian" or spec.x.tool != (0.0, 0.0):
+    if (model.n != 2 or spec.robot.kind != "planar" or spec.x.kind != "cartesian"
+            or spec.x.tool != (0.0, 0.0)):
         return None
     l1, l2 = (lk.length for lk in spec.robot.links)
     period = spec.features[0].trajectory.period
