@@ -303,3 +303,135 @@ def test_standard_parameters_parallel_axis() -> None:
     io = io + 2.0 * (c @ c * np.eye(3) - np.outer(c, c))
     np.testing.assert_allclose(pi[4:], [io[0, 0], io[1, 1], io[2, 2], io[0, 1], io[0, 2],
                                         io[1, 2]])
+
+
+# ------------------------------------------------------------------------------ spec and controller
+DH_SPEC = "specs/dh_6dof_cartesian.yaml"
+
+
+def _dh_data() -> dict:
+    import yaml
+
+    with open(DH_SPEC, encoding="utf-8") as fh:
+        return yaml.safe_load(fh)
+
+
+def _load(tmp_path, data: dict):
+    import yaml
+
+    from regfb_codegen import load_spec
+
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+    return load_spec(str(path))
+
+
+def test_dh_spec_loads() -> None:
+    from regfb_codegen import load_spec
+
+    spec = load_spec(DH_SPEC)
+    assert spec.robot.kind == "dh" and spec.robot.n == 6
+    assert spec.robot.gravity == (0.0, 0.0, -9.81)
+    assert spec.robot.links[0].alpha == pytest.approx(math.pi / 2)
+    assert spec.x.kind == "cartesian" and spec.x.tool == (0.0, 0.0, 0.0)
+    ft = spec.features[0]
+    assert len(ft.external.center) == 3 and len(ft.task.lower) == 3
+    assert len(ft.trajectory.varying) == 3
+    assert all(len(p.inertia) == 6 for p in spec.simulation.plant)
+
+
+@pytest.mark.parametrize("key, value, where, text", [
+    (("regions", "desired", "external", 0, "center"), [0.0, 0.0],
+     "regions.desired.external[0].center", "3-D point"),
+    (("regions", "desired", "task", "lower"), [-1, -1], "regions.desired.task.lower", "3-D point"),
+    (("trajectory", "varying"), ["0", "0"], "trajectory.varying", "3-D point"),
+    (("robot", "gravity"), [0, -9.81], "robot.gravity", "world frame"),
+    (("robot", "links", 1, "com"), [0.1, 0], "robot.links[1].com", "link frame"),
+    (("robot", "links", 1, "inertia"), [1, 1, 1], "robot.links[1].inertia", "Ixx"),
+    (("robot", "links", 1, "inertia"), [1, 1, 3, 0, 0, 0], "robot.links[1].inertia",
+     "triangle"),
+    (("robot", "links", 1, "joint"), "ball", "robot.links[1].joint", "revolute"),
+    (("simulation", "plant", 0, "com"), [0, 0], "simulation.plant[0].com", "link frame"),
+    (("task", "x", "tool"), [0, 0], "task.x.tool", "last DH frame"),
+])
+def test_dh_spec_dimension_errors(tmp_path, key, value, where, text) -> None:
+    from regfb_codegen.errors import SpecError
+
+    data = _dh_data()
+    node = data
+    for k in key[:-1]:
+        node = node[k]
+    node[key[-1]] = value
+    with pytest.raises(SpecError) as exc:
+        _load(tmp_path, data)
+    assert exc.value.key == where and text in exc.value.message
+
+
+def test_dh_base_and_prismatic_accepted(tmp_path) -> None:
+    data = _dh_data()
+    data["robot"]["base"] = {"xyz": [0.1, 0, 0.5], "rpy": [0, 0, "pi/2"]}
+    data["robot"]["links"][5]["joint"] = "prismatic"
+    data["task"]["x"]["tool"] = [0, 0, 0.05]
+    spec = _load(tmp_path, data)
+    assert spec.robot.base == pytest.approx((0.1, 0, 0.5, 0, 0, math.pi / 2))
+    assert spec.robot.links[5].joint == "prismatic" and spec.x.tool == (0, 0, 0.05)
+
+
+@pytest.fixture(scope="module")
+def dh_model():
+    from regfb_codegen import load_spec
+    from regfb_codegen.controller import build
+
+    return build(load_spec(DH_SPEC))
+
+
+def test_dh_model_shapes_and_pseudo_inverse(dh_model) -> None:
+    m = dh_model
+    assert (m.n, m.nx, m.nr, m.p) == (6, 3, 6, len(m.theta_names))
+    assert len(m.pi_names) == 60 and m.p < 60
+    kin = m["kinematics"]
+    rng = np.random.default_rng(0)
+    q = np.array(m.spec.simulation.q0) + rng.normal(0, 0.3, 6)
+    x, J, r, Jr = (np.array(v) for v in kin(q))
+    assert J.shape == (3, 6) and np.allclose(Jr, np.eye(6)) and np.allclose(r.ravel(), q)
+    rob = m.spec.robot
+    np.testing.assert_allclose(x.ravel(), np_frames(rob, q)[-1][:3, 3], atol=1e-12)
+    # the controller's J_x^+ is the Moore-Penrose pseudo-inverse: check it through qd_r = J_x^+
+    # xd_f where only the feed-forward acts is not separable, so check the building block
+    from regfb_codegen.controller import small_inverse
+
+    Js = ca.SX.sym("J", 3, 6)
+    Jp = ca.Function("Jp", [Js], [ca.mtimes(Js.T, small_inverse(ca.mtimes(Js, Js.T)))])
+    np.testing.assert_allclose(np.array(Jp(J)), np.linalg.pinv(J), atol=1e-10)
+
+
+def test_dh_controller_finite_and_matches_dynamics(dh_model) -> None:
+    m = dh_model
+    rng = np.random.default_rng(1)
+    ctl, diag = m["controller"], m["diagnostics"]
+    for _ in range(20):
+        q = np.array(m.spec.simulation.q0) + rng.normal(0, 1.0, 6)
+        qd, t = rng.normal(0, 0.5, 6), rng.uniform(0, 20)
+        tau, thd = (np.array(v).ravel() for v in ctl(q, qd, t, m.theta_hat0))
+        assert np.all(np.isfinite(tau)) and np.all(np.isfinite(thd))
+        out = dict(zip(diag.name_out(), diag(q, qd, t, m.theta_hat0, m.theta_true), strict=True))
+        assert np.isfinite(float(out["det_B"]))
+    # regressor with base parameters reproduces the standard-parameter dynamics (true plant)
+    K = np.array(m.base_matrix)
+    pi = np.array(m.pi_true)
+    q, qd, qdr, qddr = rng.normal(size=(4, 6))
+    M, C, g = (np.array(v) for v in m["dynamics"](q, qd, pi))
+    Y = np.array(m["regressor"](q, qd, qdr, qddr))
+    np.testing.assert_allclose(Y @ (K @ pi), M @ qddr + C @ qdr + g.ravel(), atol=1e-9)
+
+
+def test_dh_short_closed_loop(dh_model) -> None:
+    """2 s sampled at 1 kHz from the start next to the elbow singularity: the arm leaves the
+    elbow band on joint feedback and the tool error drops from 0.55 m to centimetres."""
+    from regfb_codegen.simulation import simulate
+
+    res = simulate(dh_model, backend="symbolic", mode="sampled", duration=2.0)
+    d = res.diagnostics
+    err = np.linalg.norm(d["x"] - d["x_d"], axis=1)
+    assert err[0] > 0.5 and err[-1] < 0.03
+    assert np.ravel(d["r_active"])[0] == 1.0 and np.ravel(d["r_active"])[-1] == 0.0
