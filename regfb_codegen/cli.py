@@ -1,4 +1,4 @@
-"""Command line: ``regfb generate | simulate | verify``.
+"""Command line: ``regfb generate | simulate | verify | bench | analyze``.
 
 Exit codes: 0 ok, 1 a check failed, 2 bad input (spec or arguments). User errors print one line
 (``file:line: key: message``) on stderr, never a traceback.
@@ -56,6 +56,28 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--samples", type=int, default=10_000, metavar="N")
     v.add_argument("--generated", metavar="DIR")
     v.add_argument("--json", action="store_true")
+
+    b = sub.add_parser("bench", help="controller cost side by side: C, Python binding, pure "
+                       "Python, CasADi, NumPy; instructions, code size, generation time")
+    b.add_argument("specs", nargs="*", metavar="SPEC", help="default: specs/*.yaml")
+    b.add_argument("--quick", action="store_true", help="short runs (for tests)")
+    b.add_argument("--json", action="store_true", help="print the results as one JSON object")
+
+    a = sub.add_parser("analyze", help="closed loop linearized at the goal: poles, damping, "
+                       "sampled-data stability and the longest stable sample period")
+    a.add_argument("spec", metavar="SPEC")
+    a.add_argument("--t0", type=float, default=0.0, metavar="S",
+                   help="time at which the trajectory is frozen (default 0)")
+    a.add_argument("--rate", type=float, metavar="HZ", help="control rate (default the spec's)")
+    a.add_argument("--json", action="store_true", help="print the results as one JSON object")
+
+    lt = sub.add_parser("lint", help="check the conditions of the global-convergence theorem "
+                        "by sampling the workspace (coverage, overlap, Jacobians, regions, Eq. 53, "
+                        "equilibria)")
+    lt.add_argument("spec", metavar="SPEC")
+    lt.add_argument("--samples", type=int, default=4000, metavar="N",
+                    help="joint-space samples (default 4000)")
+    lt.add_argument("--json", action="store_true", help="print the findings as one JSON object")
     return p
 
 
@@ -154,13 +176,68 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     return EXIT_OK if rep.passed else EXIT_CHECK
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from .bench import bench, summary_lines
+    from .spec import load_spec
+
+    paths = list(args.specs) or sorted(str(p) for p in Path("specs").glob("*.yaml"))
+    if not paths:
+        raise SpecError("no SPEC given and no specs/*.yaml here")
+    names = [load_spec(p).name for p in paths]  # validate every spec before measuring
+    dup = {n for n in names if names.count(n) > 1}
+    if dup:
+        raise SpecError(f"several specs have the name {sorted(dup)}; names must be unique")
+    log = None if args.json else (lambda msg: print(msg, file=sys.stderr, flush=True))
+    result = bench(paths, quick=args.quick, log=log)
+    if args.json:
+        print(json.dumps(result, sort_keys=True))
+    else:
+        print("\n".join(summary_lines(result)))
+    if not result["passed"]:
+        print("regfb: check failed: a benchmarked implementation disagrees with the generated "
+              "code", file=sys.stderr)
+    return EXIT_OK if result["passed"] else EXIT_CHECK
+
+
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    import math
+
+    from .analyze import analyze, summary_lines
+
+    if args.rate is not None and not (args.rate > 0 and math.isfinite(args.rate)):
+        raise SpecError(f"--rate must be a positive number, found {args.rate}")
+    if not math.isfinite(args.t0):
+        raise SpecError(f"--t0 must be finite, found {args.t0}")
+    model = _load(args.spec)
+    rep = analyze(model, t0=args.t0, rate_hz=args.rate)
+    ok = bool(rep["continuous_stable"]) and rep["verification"]["passed"] \
+        and rep["verification"]["spec_rate_run"]["predicted"] == "stable"
+    if args.json:
+        print(json.dumps(rep, sort_keys=True))
+    else:
+        print("\n".join(summary_lines(rep)))
+    return EXIT_OK if ok else EXIT_CHECK
+
+
+def _cmd_lint(args: argparse.Namespace) -> int:
+    from .lint import lint
+
+    if args.samples < 10:
+        raise SpecError(f"--samples must be >= 10, found {args.samples}")
+    rep = lint(_load(args.spec), samples=args.samples)
+    if args.json:
+        print(json.dumps(rep.as_dict(), sort_keys=True))
+    else:
+        print("\n".join(rep.lines()))
+    return EXIT_OK if rep.ok else EXIT_CHECK
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``regfb`` console script; returns the exit code."""
     args = _parser().parse_args(argv)
     try:
-        return {"generate": _cmd_generate, "simulate": _cmd_simulate, "verify": _cmd_verify}[
-            args.command
-        ](args)
+        return {"generate": _cmd_generate, "simulate": _cmd_simulate, "verify": _cmd_verify,
+                "bench": _cmd_bench, "analyze": _cmd_analyze, "lint": _cmd_lint}[args.command](args)
     except SpecError as e:
         print(f"regfb: error: {e.one_line()}", file=sys.stderr)
         return EXIT_INPUT

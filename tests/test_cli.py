@@ -114,3 +114,14 @@ def test_verify_passes():
     assert p.returncode == 0, p.stdout[-2000:]
     rep = json.loads(p.stdout)
     assert rep["passed"] and rep["generated"]["c.controller"]["max_error"] <= 1e-12
+
+
+def test_lint_exit_code_and_json():
+    """The committed 5.1 spec has violations of the theorem's conditions (see the README):
+    exit 1, and the JSON names them with witnesses."""
+    p = regfb("lint", str(SPEC), "--samples", "1500", "--json")
+    assert p.returncode == 1, p.stderr
+    rep = json.loads(p.stdout)
+    conds = {f["condition"] for f in rep["findings"] if f["severity"] == "violation"}
+    assert {"task_region", "det_B"} <= conds
+    assert regfb("lint", str(SPEC), "--samples", "3").returncode == 2

@@ -1,0 +1,983 @@
+"""``regfb bench``: the controller's cost, measured side by side in one run per spec.
+
+:func:`bench` measures, for every spec given, in one process and one run:
+
+``c_step_ns``
+    The generated C controller (``<prefix>_controller`` of ``<prefix>.h``) called in a C loop: a
+    harness written at bench time (:func:`harness_source`) is compiled with the generated
+    sources (``gcc -std=c99 -O2``, the flags of the generated Makefile, no ``-march``), cycles
+    through 256 recorded states (random q, q-dot, t, theta_hat) and times ``count`` calls with
+    ``clock_gettime(CLOCK_MONOTONIC)``; ns per call, median of ``repeats`` repeats (the spread
+    is in ``c_step_ns_samples``). The loop overhead (state index, one add) is included.
+    ``c_step_ns_by_flags`` times the same harness built with other flags (AVX2 encoding, the
+    native ISA, FMA contraction), each with its difference from CasADi.
+``c_python_binding_step_ns``
+    The generated ctypes binding's fast path (``Library.fast("controller")``: preallocated
+    buffers): write the inputs from Python lists, call, read the outputs as lists. The other
+    binding paths are in ``c_python_binding_variants_ns``: ``fast_call`` (the same),
+    ``library_call`` (``Library.controller(q, qd, t, theta_hat)``, lists in and out) and
+    ``backend_numpy`` (``load_backend(model, "c").controller`` with NumPy arrays in and out).
+``python_generated_step_ns``
+    The generated pure-Python module, ``<prefix>.controller(q, qd, t, theta_hat)`` with lists.
+``casadi_function_step_ns``, ``casadi_buffer_step_ns``
+    ``model.functions["controller"]`` called from Python: the natural way,
+    ``f(q, qd, t, theta_hat)`` with NumPy arrays (it returns ``DM``; no conversion counted),
+    and its fastest path, ``Function.buffer()`` (inputs copied into bound NumPy arrays, the
+    trigger called, the outputs copied).
+``numpy_reference_step_ns``, ``numpy_reference_check``
+    ``bench/numpy_reference.py``, a hand-written NumPy implementation of the Sec. 5.1 law that
+    shares no code with regfb, timed the same way and checked against the generated C at the
+    recorded states plus states along a sampled run (``None`` with a reason for specs it does not
+    cover, or when ``bench/`` is not present, e.g. in an installed wheel).
+``callgrind_instructions_per_step``
+    ``valgrind --tool=callgrind`` on the harness run with two call counts; the difference of
+    the total instruction counts divided by the difference of the counts (startup, state
+    tables and process exit cancel). The two counts are multiples of the 256 states, so the
+    result is the exact mean over those states.
+``casadi_operation_count``
+    ``model.functions["controller"].n_instructions()``.
+``experiments``
+    The same law with fewer operations (CasADi's ``cse``; q_r-ddot by one forward directional
+    derivative), emitted by :mod:`regfb_codegen.cemit` and timed and counted the same way.
+``generate_and_compile_s``
+    Wall time of spec file -> :func:`~regfb_codegen.load_spec` -> :func:`~regfb_codegen.build`
+    -> :func:`~regfb_codegen.codegen.render` (every generated file, as ``regfb generate``) ->
+    ``gcc -std=c99 -O2 -c <prefix>_core.c`` (the parts in ``generate_and_compile_breakdown_s``).
+``generated_code_bytes``
+    ``core_c``: size of ``<prefix>_core.c``; ``core_object_text``: ``.text`` of its object
+    (``size -A``); ``controller_text``: the symbol ``<prefix>_core_controller`` (``nm -S``).
+``sim_throughput``
+    Simulated seconds per wall second of :func:`regfb_codegen.simulation.simulate` in sampled
+    mode at 1 kHz, per backend (``wall_time_s`` of the run: the loop, not the diagnostics
+    afterwards). ``c_closed_loop_sim_throughput`` is the same loop (controller, zero-order hold,
+    4 RK4 substeps of the generated plant, Euler theta_hat) written in C in the harness.
+
+Ratios are computed from the numbers of the same run (``ratios``). ``--quick`` shortens
+everything (fewer calls and repeats, 0.3 s simulated) for the tests. Nothing here is a
+pass/fail on time; the only checks (exit 1 of ``regfb bench``) are correctness ones: the NumPy
+reference and the harness agree with the generated code.
+"""
+
+from __future__ import annotations
+
+import gc
+import importlib.util
+import itertools
+import math
+import os
+import platform
+import re
+import shlex
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import types
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .cemit import emit
+from .errors import GenerationError
+
+__all__ = [
+    "bench",
+    "bench_spec",
+    "machine_info",
+    "harness_source",
+    "scaling_rows",
+    "scaling_markdown",
+    "TARGETS",
+    "NUMPY_REFERENCE_TOLERANCE",
+    "REFERENCE_PATH",
+]
+
+#: Where the hand-written NumPy reference lives (a repository file, not part of the package).
+REFERENCE_PATH = Path(__file__).resolve().parent.parent / "bench" / "numpy_reference.py"
+
+#: Max normwise relative difference allowed between the NumPy reference and the generated code.
+#: The reference differentiates q_r-dot by a complex step (exact to rounding), so only rounding
+#: differences remain: measured 1.5e-12 at 20,000 random states of the 5.1 spec.
+NUMPY_REFERENCE_TOLERANCE = 1e-9
+
+#: Number of recorded states the timing loops cycle through (a power of two).
+STATES = 256
+
+#: Targets of issue 5 by spec name: (key, limit, "max" (value <= limit) or "min" (>=), text).
+TARGETS: dict[str, list[tuple[str, float, str, str]]] = {
+    "paper_5_1_singularity": [
+        ("c_step_ns", 200.0, "max", "C step <= 200 ns"),
+        ("speedup_vs_casadi_function", 150.0, "min", ">= 150x faster than the CasADi Function call"),
+        ("speedup_vs_numpy", 1000.0, "min", ">= 1000x faster than the NumPy reference"),
+        ("binding_overhead_ns", 3000.0, "max", "Python binding adds <= 3 us per call"),
+        ("generate_and_compile_s", 3.0, "max", "regeneration <= 3 s"),
+        ("c_backend_30s_sampled_wall_s", 1.0, "max",
+         "30 s sampled simulation at 1 kHz, C backend, <= 1 s"),
+    ],
+    "dh_6dof_cartesian": [
+        ("generate_and_compile_s", 30.0, "max", "generate and compile <= 30 s"),
+        ("c_step_ns", 2000.0, "max", "C step <= 2 us"),
+        ("c_backend_30s_sampled_wall_s", 1.0, "max",
+         "30 s sampled simulation at 1 kHz, C backend, <= 1 s"),
+    ],
+}
+_DEFAULT_TARGETS = [("c_backend_30s_sampled_wall_s", 1.0, "max",
+                     "30 s sampled simulation at 1 kHz, C backend, <= 1 s")]
+
+_C_FLAGS = ("-std=c99", "-O2")
+#: Other compiler flags the C step is timed with (``c_step_ns_by_flags``; not the headline):
+#: VEX-encoded AVX2 code without contraction (``-std=c99`` keeps ``-ffp-contract=off``), the
+#: native ISA at -O3, and the native ISA with FMA contraction (no longer bit-identical). The
+#: first is skipped when /proc/cpuinfo does not list avx2 and fma.
+_FLAG_VARIANTS = (("-std=c99", "-O2", "-mavx2", "-mfma"),
+                  ("-std=c99", "-O3", "-march=native"),
+                  ("-std=c99", "-O2", "-march=native", "-ffp-contract=fast"))
+
+
+def _cpu_flags() -> set[str]:
+    try:
+        m = re.search(r"^flags\s*:\s*(.+)$", Path("/proc/cpuinfo").read_text(), re.M)
+    except OSError:
+        return set()
+    return set(m.group(1).split()) if m else set()
+
+
+_SIM_RATE_HZ = 1000.0
+
+
+# ------------------------------------------------------------------------------------------------
+# machine
+
+
+def _first_line(cmd: Sequence[str]) -> str | None:
+    try:
+        out = subprocess.run(list(cmd), capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    text = (out.stdout or out.stderr).strip()
+    return text.splitlines()[0] if text else None
+
+
+def machine_info() -> dict[str, Any]:
+    """CPU model, core counts, OS, load and the versions of the tools that were measured."""
+    import casadi
+
+    info: dict[str, Any] = {"cpu_model": None, "cpu_mhz": None, "physical_cores": None}
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+        m = re.search(r"^model name\s*:\s*(.+)$", text, re.M)
+        info["cpu_model"] = m.group(1).strip() if m else None
+        m = re.search(r"^cpu MHz\s*:\s*(.+)$", text, re.M)
+        info["cpu_mhz"] = float(m.group(1)) if m else None
+        cores = {(p, c) for p, c in re.findall(
+            r"^physical id\s*:\s*(\d+).*?^core id\s*:\s*(\d+)", text, re.M | re.S)}
+        info["physical_cores"] = len(cores) or None
+    except OSError:
+        pass
+    info["isa"] = sorted(_cpu_flags() & {"sse4_2", "avx", "avx2", "fma", "avx512f"})
+    info["logical_cpus"] = os.cpu_count()
+    try:
+        info["cpus_available"] = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        info["cpus_available"] = None
+    info["platform"] = platform.platform()
+    try:
+        info["loadavg"] = [round(v, 2) for v in os.getloadavg()]
+    except OSError:
+        info["loadavg"] = None
+    info["python"] = platform.python_version()
+    info["casadi"] = casadi.__version__
+    info["numpy"] = np.__version__
+    cc = os.environ.get("CC", "") or "gcc"
+    info["cc"] = _first_line([*shlex.split(cc), "--version"])
+    info["valgrind"] = _first_line(["valgrind", "--version"])
+    info["c_flags"] = " ".join(_C_FLAGS)
+    return info
+
+
+# ------------------------------------------------------------------------------------------------
+# helpers
+
+
+def _cc() -> list[str]:
+    cc = shlex.split(os.environ.get("CC", "") or "gcc")
+    if not cc or shutil.which(cc[0]) is None:
+        raise GenerationError(f"C compiler {cc[0] if cc else ''!r} not found (set CC)")
+    return cc
+
+
+def _run(cmd: Sequence[str], cwd: Path, what: str) -> str:
+    proc = subprocess.run(list(cmd), cwd=cwd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise GenerationError(f"{what} failed ({shlex.join(cmd)}):\n{proc.stderr}{proc.stdout}")
+    return proc.stdout
+
+
+def _signature(f: Any) -> tuple[list[tuple[str, int]], list[tuple[str, int]]]:
+    ins = [(f.name_in(i), f.nnz_in(i)) for i in range(f.n_in())]
+    outs = [(f.name_out(i), f.nnz_out(i)) for i in range(f.n_out())]
+    return ins, outs
+
+
+def _states(model: Any, count: int, seed: int) -> list[list[np.ndarray]]:
+    """``count`` random controller inputs: q ~ U(-pi, pi), q-dot ~ U(-1, 1) rad/s,
+    t ~ U(0, duration), theta_hat = theta_hat(0) * U(0.8, 1.2) (per input of ``controller``)."""
+    f = model.functions["controller"]
+    ins, _ = _signature(f)
+    rng = np.random.default_rng(seed)
+    th0 = np.asarray(model.theta_hat0, dtype=float)
+    dur = float(model.spec.simulation.duration)
+    out = []
+    for _ in range(count):
+        vals = []
+        for name, k in ins:
+            if name == "q":
+                vals.append(rng.uniform(-np.pi, np.pi, k))
+            elif name == "qd":
+                vals.append(rng.uniform(-1.0, 1.0, k))
+            elif name == "t":
+                vals.append(rng.uniform(0.0, dur, k))
+            elif name == "theta_hat" and k == th0.size:
+                vals.append(th0 * rng.uniform(0.8, 1.2, k))
+            else:  # pragma: no cover - the controller has exactly the inputs above
+                vals.append(rng.uniform(-1.0, 1.0, k))
+        out.append(vals)
+    return out
+
+
+def _c_number(v: float) -> str:
+    if not math.isfinite(v):  # pragma: no cover - the states are finite
+        raise ValueError(v)
+    return repr(float(v))
+
+
+def _time_python(fn: Callable[..., Any], args: Sequence[tuple], seconds: float,
+                 repeats: int) -> tuple[float, list[float]]:
+    """Median ns per call of ``fn(*a)`` cycling through ``args`` (loop overhead included)."""
+    gc_was = gc.isenabled()
+    gc.disable()
+    try:
+        n = 1
+        while True:  # calibrate: enough calls for ``seconds`` per repeat
+            t0 = time.perf_counter_ns()
+            for a in itertools.islice(itertools.cycle(args), n):
+                fn(*a)
+            dt = time.perf_counter_ns() - t0
+            if dt >= 0.02e9 * max(seconds, 0.01) or n >= 1 << 22:
+                break
+            n *= 2
+        count = max(len(args), int(n * seconds * 1e9 / max(dt, 1)))
+        samples = []
+        for _ in range(repeats):
+            t0 = time.perf_counter_ns()
+            for a in itertools.islice(itertools.cycle(args), count):
+                fn(*a)
+            samples.append((time.perf_counter_ns() - t0) / count)
+    finally:
+        if gc_was:
+            gc.enable()
+    return statistics.median(samples), samples
+
+
+def _load_py(path: Path, name: str) -> types.ModuleType:
+    spec = importlib.util.spec_from_file_location(name, path)
+    if spec is None or spec.loader is None:  # pragma: no cover
+        raise GenerationError(f"cannot import {path}")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _max_rel(a: Sequence[Any], b: Sequence[Any]) -> float:
+    """max over outputs of ||a - b||_inf / max(||b||_inf, 1e-9)."""
+    worst = 0.0
+    for x, y in zip(a, b, strict=True):
+        x = np.asarray(x, dtype=float).ravel()
+        y = np.asarray(y, dtype=float).ravel()
+        d = float(np.max(np.abs(x - y))) / max(float(np.max(np.abs(y))), 1e-9)
+        worst = max(worst, d if math.isfinite(d) else math.inf)
+    return worst
+
+
+# ------------------------------------------------------------------------------------------------
+# the C harness
+
+
+def _c_array(vals: Sequence[float]) -> str:
+    return "{" + ", ".join(_c_number(float(v)) for v in vals) + "}"
+
+
+def _loop_source(model: Any, P: str) -> str:
+    """C of the sampled closed loop (``loop`` mode of the harness)."""
+    sim = model.spec.simulation
+    n, p = model.n, model.p
+    arr = _c_array
+    return f"""/* the sampled closed loop of regfb_codegen.simulation (mode "sampled") */
+static const {P}_real PI_TRUE[{len(model.pi_true)}] = {arr(model.pi_true)};
+
+static void deriv(const {P}_real *q, const {P}_real *qd, const {P}_real *tau, {P}_real *dq,
+                  {P}_real *dqd)
+{{
+    int i;
+    (void){P}_plant(q, qd, tau, PI_TRUE, dqd);
+    for (i = 0; i < {n}; ++i) dq[i] = qd[i];
+}}
+
+static void rk4(const {P}_real *tau, {P}_real h, {P}_real *q, {P}_real *qd)
+{{
+    {P}_real k1q[{n}], k1v[{n}], k2q[{n}], k2v[{n}], k3q[{n}], k3v[{n}], k4q[{n}], k4v[{n}];
+    {P}_real aq[{n}], av[{n}];
+    int i;
+    deriv(q, qd, tau, k1q, k1v);
+    for (i = 0; i < {n}; ++i) {{ aq[i] = q[i] + h / 2 * k1q[i]; av[i] = qd[i] + h / 2 * k1v[i]; }}
+    deriv(aq, av, tau, k2q, k2v);
+    for (i = 0; i < {n}; ++i) {{ aq[i] = q[i] + h / 2 * k2q[i]; av[i] = qd[i] + h / 2 * k2v[i]; }}
+    deriv(aq, av, tau, k3q, k3v);
+    for (i = 0; i < {n}; ++i) {{ aq[i] = q[i] + h * k3q[i]; av[i] = qd[i] + h * k3v[i]; }}
+    deriv(aq, av, tau, k4q, k4v);
+    for (i = 0; i < {n}; ++i) {{
+        q[i] = q[i] + h / 6 * (k1q[i] + 2 * k2q[i] + 2 * k3q[i] + k4q[i]);
+        qd[i] = qd[i] + h / 6 * (k1v[i] + 2 * k2v[i] + 2 * k3v[i] + k4v[i]);
+    }}
+}}
+
+static void loop(long steps, {P}_real period)
+{{
+    {P}_real q[{n}] = {arr(sim.q0)};
+    {P}_real qd[{n}] = {arr(sim.qd0)};
+    {P}_real th[{p}] = {arr(model.theta_hat0)};
+    {P}_real tau[{n}], thd[{p}];
+    const {P}_real h = period / 4;
+    long k;
+    int i, j;
+    double t0 = now_ns(), t1;
+    for (k = 0; k <= steps; ++k) {{
+        (void){P}_controller(q, qd, (({P}_real)k) * period, th, tau, thd);
+        if (k == steps) break;
+        for (j = 0; j < 4; ++j) rk4(tau, h, q, qd);
+        for (i = 0; i < {p}; ++i) th[i] = th[i] + period * thd[i];
+    }}
+    t1 = now_ns();
+    printf("%.9f", (t1 - t0) * 1e-9);
+    for (i = 0; i < {n}; ++i) printf(" %.17g", (double)q[i]);
+    for (i = 0; i < {n}; ++i) printf(" %.17g", (double)qd[i]);
+    for (i = 0; i < {p}; ++i) printf(" %.17g", (double)th[i]);
+    printf("\\n");
+}}
+"""
+
+
+def harness_source(model: Any, prefix: str, states: Sequence[Sequence[np.ndarray]], *,
+                   function: Any = None, header: str | None = None, symbol: str | None = None,
+                   scalars_by_value: bool = True, loop: bool = True) -> str:
+    """C99 source of the timing harness for ``model`` (any spec: sizes from the function table).
+
+    By default it calls the public API ``<prefix>_controller`` of ``<prefix>.h`` (scalar inputs
+    by value); ``function``/``header``/``symbol``/``scalars_by_value=False`` time another
+    emitted function with the same inputs instead (core calling convention, see
+    :mod:`regfb_codegen.cemit`); ``loop=False`` leaves out the closed loop (which needs
+    ``<prefix>_plant``).
+
+    Modes (``argv[1]``): ``time COUNT REPEATS`` prints ns per call of each repeat; ``calls COUNT``
+    only calls (for callgrind); ``check`` prints every output at every state (``%.17g``);
+    ``loop STEPS`` runs the sampled closed loop (as :func:`regfb_codegen.simulation.simulate`:
+    zero-order hold, 4 RK4 substeps of the plant at the true parameters, Euler theta_hat) from
+    the spec's initial state and prints the final state and the wall time.
+    """
+    f = model.functions["controller"] if function is None else function
+    ins, outs = _signature(f)
+    P = prefix
+    header = header or f"{P}.h"
+    symbol = symbol or f"{P}_controller"
+    S = len(states)
+    if S & (S - 1):
+        raise ValueError("the number of states must be a power of two")
+    nin = sum(k for _, k in ins)
+    offs = list(itertools.accumulate([0] + [k for _, k in ins]))
+    rows = []
+    for st in states:
+        flat = np.concatenate([np.asarray(v, dtype=float).ravel() for v in st])
+        rows.append("    {" + ", ".join(_c_number(v) for v in flat) + "}")
+    args = []
+    for (_, k), o in zip(ins, offs, strict=False):
+        args.append(f"in[{o}]" if (k == 1 and scalars_by_value) else f"in + {o}")
+    out_decl = "\n".join(f"static {P}_real out{i}[{k}];" for i, (_, k) in enumerate(outs))
+    out_args = ", ".join(f"out{i}" for i in range(len(outs)))
+    sink = " + ".join(f"out{i}[0]" for i in range(len(outs)))
+    check_print = "\n".join(
+        f"        for (j = 0; j < {k}; ++j) printf(\"%.17g \", (double)out{i}[j]);"
+        for i, (_, k) in enumerate(outs))
+    loop_call = (f"    if (argc >= 4 && strcmp(argv[1], \"loop\") == 0) {{\n"
+                 f"        loop(atol(argv[2]), ({P}_real)atof(argv[3]));\n"
+                 f"        return 0;\n    }}") if loop else ""
+    loop_src = _loop_source(model, P) if loop else ""
+    names = [nm for nm, _ in ins]
+    if names != ["q", "qd", "t", "theta_hat"]:
+        raise GenerationError(f"unexpected controller inputs {names}")
+    return f"""/* regfb bench harness for {model.name} (written by regfb_codegen.bench). */
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "{header}"
+
+#define NSTATES {S}
+#define NIN {nin}
+static const {P}_real IN[NSTATES][NIN] = {{
+{(","+chr(10)).join(rows)}
+}};
+{out_decl}
+static volatile double sink;
+
+static double now_ns(void)
+{{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
+}}
+
+static void run(long count)
+{{
+    long i;
+    double acc = 0.0;
+    for (i = 0; i < count; ++i) {{
+        const {P}_real *in = IN[i & (NSTATES - 1)];
+        (void){symbol}({", ".join(args)}, {out_args});
+        acc += (double)({sink});
+    }}
+    sink = acc;
+}}
+
+{loop_src}
+int main(int argc, char **argv)
+{{
+    long j, k;
+    if (argc >= 4 && strcmp(argv[1], "time") == 0) {{
+        long count = atol(argv[2]), repeats = atol(argv[3]), r;
+        run(count / 10 + 1); /* warm up */
+        for (r = 0; r < repeats; ++r) {{
+            double t0 = now_ns();
+            run(count);
+            printf("%.4f\\n", (now_ns() - t0) / (double)count);
+        }}
+        return 0;
+    }}
+    if (argc >= 3 && strcmp(argv[1], "calls") == 0) {{
+        run(atol(argv[2]));
+        return 0;
+    }}
+    if (argc >= 2 && strcmp(argv[1], "check") == 0) {{
+        for (k = 0; k < NSTATES; ++k) {{
+            const {P}_real *in = IN[k];
+            (void){symbol}({", ".join(args)}, {out_args});
+{check_print}
+            printf("\\n");
+        }}
+        return 0;
+    }}
+{loop_call}
+    (void)j;
+    fprintf(stderr, "usage: %s time COUNT REPEATS | calls COUNT | check | loop STEPS PERIOD\\n",
+            argv[0]);
+    return 2;
+}}
+"""
+
+
+def _harness(cc: Sequence[str], flags: Sequence[str], sources: Sequence[str], exe: Path,
+             want: Sequence[np.ndarray], count: int, repeats: int) -> tuple[float, list[float]]:
+    """Compile a harness, check its outputs against ``want`` (per state, outputs concatenated),
+    time it; ``(max relative difference, ns per call of each repeat)``."""
+    work = exe.parent
+    _run([*cc, *flags, "-I.", "-o", exe.name, *sources, "-lm"], work, "compile harness")
+    lines = _run([str(exe), "check"], work, "harness check").splitlines()
+    if len(lines) != len(want):  # pragma: no cover
+        raise GenerationError(f"{exe.name} check printed {len(lines)} lines, not {len(want)}")
+    worst = 0.0
+    for line, w in zip(lines, want, strict=True):
+        worst = max(worst, _max_rel([np.array([float(v) for v in line.split()])], [w]))
+    out = _run([str(exe), "time", str(count), str(repeats)], work, "harness time")
+    return worst, [float(v) for v in out.split()]
+
+
+def _callgrind_per_call(exe: Path, n1: int, n2: int, work: Path) -> float:
+    """Instructions per call: (total(n2 calls) - total(n1 calls)) / (n2 - n1)."""
+    return (_callgrind_total(exe, n2, work) - _callgrind_total(exe, n1, work)) / (n2 - n1)
+
+
+def _callgrind_total(exe: Path, count: int, work: Path) -> int:
+    out = work / f"callgrind.{count}.out"
+    _run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", str(exe), "calls",
+          str(count)], work, "valgrind")
+    text = out.read_text()
+    m = re.search(r"^(?:summary|totals):\s*(\d+)", text, re.M)
+    if not m:  # pragma: no cover
+        raise GenerationError(f"no instruction total in {out}")
+    return int(m.group(1))
+
+
+# ------------------------------------------------------------------------------------------------
+# one spec
+
+
+def _load_reference(spec_path: Path) -> tuple[Any, str | None]:
+    if not REFERENCE_PATH.is_file():
+        return None, f"{REFERENCE_PATH} not found (the NumPy reference is a repository file)"
+    mod = _load_py(REFERENCE_PATH, "regfb_bench_numpy_reference")
+    try:
+        return mod.NumpyReference(spec_path), None
+    except mod.UnsupportedSpec as e:
+        return None, f"not covered by the NumPy reference: {e}"
+    except (KeyError, TypeError, ValueError) as e:
+        return None, f"not covered by the NumPy reference: {type(e).__name__}: {e}"
+
+
+def _fast_call(module: Any, lib_path: Path, in_sizes: Sequence[int]) -> Callable[..., Any]:
+    """The ctypes fast path as a straight-line function ``step(q, qd, t, theta_hat)``."""
+    lib = module.Library(str(lib_path))
+    fc = lib.fast("controller")
+    ns: dict[str, Any] = {"_fc": fc}
+    params = [f"a{i}" for i in range(len(in_sizes))]
+    body = []
+    for i, k in enumerate(in_sizes):
+        ns[f"_b{i}"] = fc.inputs[i]
+        body.append(f"_b{i}.value = a{i}" if k == 1 else f"_b{i}[:] = a{i}")
+    body.append("_fc()")
+    for i in range(len(fc.outputs)):
+        ns[f"_o{i}"] = fc.outputs[i]
+    body.append("return " + ", ".join(f"_o{i}[:]" for i in range(len(fc.outputs))))
+    src = f"def step({', '.join(params)}):\n" + "".join(f"    {b}\n" for b in body)
+    exec(compile(src, "<regfb bench fast call>", "exec"), ns)
+    return ns["step"]
+
+
+def _casadi_buffer_call(f: Any) -> Callable[..., Any]:
+    ins = [np.zeros(f.nnz_in(i)) for i in range(f.n_in())]
+    outs = [np.zeros(f.nnz_out(i)) for i in range(f.n_out())]
+    buf, trigger = f.buffer()
+    for i, a in enumerate(ins):
+        buf.set_arg(i, memoryview(a))
+    for i, a in enumerate(outs):
+        buf.set_res(i, memoryview(a))
+    ns: dict[str, Any] = {"_trigger": trigger, "_keep": (f, buf)}
+    params = [f"a{i}" for i in range(len(ins))]
+    body = []
+    for i, a in enumerate(ins):
+        ns[f"_i{i}"] = a
+        body.append(f"_i{i}[:] = a{i}")
+    body.append("_trigger()")
+    for i, a in enumerate(outs):
+        ns[f"_o{i}"] = a
+    body.append("return " + ", ".join(f"_o{i}.copy()" for i in range(len(outs))))
+    src = f"def step({', '.join(params)}):\n" + "".join(f"    {b}\n" for b in body)
+    exec(compile(src, "<regfb bench casadi buffer>", "exec"), ns)
+    return ns["step"]
+
+
+def _trajectory_states(model: Any, duration: float) -> list[list[np.ndarray]]:
+    """Controller inputs along a sampled run of the symbolic backend (every 20th sample)."""
+    from .simulation import simulate
+
+    res = simulate(model, backend="symbolic", mode="sampled", duration=duration,
+                   rate_hz=_SIM_RATE_HZ)
+    out = []
+    for k in range(0, res.t.size, 20):
+        out.append([res.q[k].copy(), res.qd[k].copy(), np.array([res.t[k]]),
+                    res.theta_hat[k].copy()])
+    return out
+
+
+def bench_spec(spec_path: str | os.PathLike[str], *, quick: bool = False,
+               work_dir: str | os.PathLike[str] | None = None,
+               log: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Benchmark one spec (see the module docstring for the keys).
+
+    Parameters
+    ----------
+    spec_path : path
+        The spec file.
+    quick : bool
+        Short runs (for tests): fewer calls and repeats, 0.3 s simulated.
+    work_dir : path, optional
+        Where to generate and compile (default: a temporary folder, removed afterwards).
+    log : callable, optional
+        Receives one line per stage (progress).
+    """
+    say = log or (lambda _msg: None)
+    spec_path = Path(spec_path)
+    tmp = None
+    if work_dir is None:
+        tmp = tempfile.mkdtemp(prefix="regfb-bench-")
+        work = Path(tmp)
+    else:
+        work = Path(work_dir)
+        work.mkdir(parents=True, exist_ok=True)
+    try:
+        return _bench_spec(spec_path, quick, work, say)
+    finally:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _bench_spec(spec_path: Path, quick: bool, work: Path,
+                say: Callable[[str], None]) -> dict[str, Any]:
+    from . import codegen
+    from .backends import load_backend
+    from .controller import build
+    from .simulation import simulate
+    from .spec import load_spec
+
+    cc = _cc()
+    res: dict[str, Any] = {"spec": str(spec_path)}
+
+    # ---- spec -> build -> render -> compile (one wall time) ----------------------------------
+    say("generate and compile")
+    gen = work / "generated"
+    t0 = time.perf_counter()
+    spec = load_spec(spec_path)
+    t1 = time.perf_counter()
+    model = build(spec)
+    t2 = time.perf_counter()
+    files = codegen.render(model)
+    t3 = time.perf_counter()
+    prefix = str(spec.codegen.prefix)
+    for name, data in files.items():
+        path = gen / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(data)
+    t4 = time.perf_counter()
+    _run([*cc, *_C_FLAGS, "-c", f"{prefix}_core.c", "-o", f"{prefix}_core.o"], gen, "compile")
+    t5 = time.perf_counter()
+    res["generate_and_compile_s"] = t5 - t0
+    res["generate_and_compile_breakdown_s"] = {
+        "load_spec": t1 - t0, "build": t2 - t1, "render": t3 - t2, "write": t4 - t3,
+        "compile_core_object": t5 - t4}
+    res["name"] = model.name
+    res["dimensions"] = {"n": model.n, "nx": model.nx, "nr": model.nr, "m": model.m,
+                         "p": model.p}
+
+    # ---- code size ---------------------------------------------------------------------------
+    obj = gen / f"{prefix}_core.o"
+    text_bytes = None
+    out = _run(["size", "-A", str(obj)], gen, "size")
+    for line in out.splitlines():
+        parts = line.split()
+        if parts and parts[0] == ".text":
+            text_bytes = int(parts[1])
+    ctrl_bytes = None
+    out = _run(["nm", "-S", "--defined-only", str(obj)], gen, "nm")
+    for line in out.splitlines():
+        parts = line.split()
+        if len(parts) == 4 and parts[3] == f"{prefix}_core_controller":
+            ctrl_bytes = int(parts[1], 16)
+    res["generated_code_bytes"] = {
+        "core_c": len(files[f"{prefix}_core.c"]),
+        "core_object_text": text_bytes,
+        "controller_text": ctrl_bytes,
+        "generated_files_total": sum(len(v) for v in files.values()),
+    }
+    f = model.functions["controller"]
+    res["casadi_operation_count"] = int(f.n_instructions())
+    ins, _outs = _signature(f)
+
+    # ---- states ------------------------------------------------------------------------------
+    states = _states(model, STATES, seed=5)
+    py_states = [tuple(v.tolist() if v.size > 1 else float(v[0]) for v in st) for st in states]
+    np_states = [tuple(v if v.size > 1 else float(v[0]) for v in st) for st in states]
+
+    # ---- C harness ---------------------------------------------------------------------------
+    say("C harness")
+    ref_out = [np.concatenate([np.asarray(w).ravel(order="F") for w in f(*st)]) for st in states]
+    count, repeats = (20_000, 5) if quick else (400_000, 15)
+    (gen / "bench_harness.c").write_text(harness_source(model, prefix, states))
+    exe = gen / "bench_harness"
+    sources = ["bench_harness.c", f"{prefix}.c", f"{prefix}_core.c"]
+    worst, samples = _harness(cc, _C_FLAGS, sources, exe, ref_out, count, repeats)
+    res["c_harness_check"] = {"max_rel_diff_vs_casadi": worst, "states": len(ref_out),
+                              "passed": worst <= 1e-12}
+    res["c_step_ns"] = statistics.median(samples)
+    res["c_step_ns_min"] = min(samples)
+    res["c_step_ns_samples"] = samples
+    res["c_step_calls_per_repeat"] = count
+    variants = {}
+    cpu = _cpu_flags()
+    for flags in _FLAG_VARIANTS:
+        if "-mavx2" in flags and not {"avx2", "fma"} <= cpu:
+            continue
+        alt = gen / ("bench_harness_" + re.sub(r"[^A-Za-z0-9]+", "_", " ".join(flags)).strip("_"))
+        d, smp = _harness(cc, flags, sources, alt, ref_out, count, repeats)
+        variants[" ".join(flags)] = {"c_step_ns": statistics.median(smp),
+                                     "max_rel_diff_vs_casadi": d}
+    res["c_step_ns_by_flags"] = variants
+
+    # ---- experiments: the same law with fewer operations ---------------------------------------
+    say("experiments")
+    import casadi as ca
+
+    from .analyze import law
+
+    sx_in = f.sx_in()
+    variants_fn = {
+        "casadi_cse": (ca.Function("bench_x_controller", sx_in, ca.cse(f.call(sx_in)),
+                                   f.name_in(), f.name_out()),
+                       "casadi.cse() applied to the controller's outputs"),
+        "qdd_by_jtimes": (law(model, qdd="jtimes"),
+                          "q_r-ddot as one forward directional derivative "
+                          "jtimes(qd_r, [q; t], [qd; 1]) instead of jacobian(qd_r, q) qd + "
+                          "jacobian(qd_r, t) (the law composed by regfb_codegen.analyze.law)"),
+    }
+    experiments: dict[str, Any] = {}
+    for key, (fun, what) in variants_fn.items():
+        fun = ca.Function("bench_x_controller", fun.sx_in(), fun.call(fun.sx_in()),
+                          f.name_in(), f.name_out())
+        src, hdr = emit([fun], prefix="bench_x", header_name=f"bench_{key}_core.h")
+        (gen / f"bench_{key}_core.c").write_text(src)
+        (gen / f"bench_{key}_core.h").write_text(hdr)
+        (gen / f"bench_harness_{key}.c").write_text(harness_source(
+            model, "bench_x", states, function=fun, header=f"bench_{key}_core.h",
+            symbol="bench_x_controller", scalars_by_value=False, loop=False))
+        d, smp = _harness(cc, _C_FLAGS, [f"bench_harness_{key}.c", f"bench_{key}_core.c"],
+                          gen / f"bench_harness_{key}", ref_out, count, repeats)
+        experiments[key] = {"what": what + "; emitted by cemit, timed by the same harness",
+                            "casadi_operation_count": int(fun.n_instructions()),
+                            "c_step_ns": statistics.median(smp),
+                            "max_rel_diff_vs_casadi": d}
+    res["experiments"] = experiments
+
+    # ---- callgrind ---------------------------------------------------------------------------
+    say("callgrind")
+    if shutil.which("valgrind"):
+        n1, n2 = 4 * STATES, (8 if quick else 40) * STATES
+        res["callgrind_instructions_per_step"] = _callgrind_per_call(exe, n1, n2, gen)
+        res["callgrind_calls"] = [n1, n2]
+        for key, ex in res["experiments"].items():
+            ex["callgrind_instructions_per_step"] = _callgrind_per_call(
+                gen / f"bench_harness_{key}", n1, n2, gen)
+    else:  # pragma: no cover - valgrind is installed where the benchmarks run
+        res["callgrind_instructions_per_step"] = None
+        res["callgrind_calls"] = "valgrind not found"
+
+    # ---- Python-side paths -------------------------------------------------------------------
+    say("Python paths")
+    seconds, reps = (0.02, 3) if quick else (0.25, 7)
+    lib = gen / f"lib{prefix}.so"
+    _run([*cc, *_C_FLAGS, "-fPIC", "-shared", "-o", lib.name, f"{prefix}.c", f"{prefix}_core.c",
+          "-lm"], gen, "compile shared library")
+    ct = _load_py(gen / f"{prefix}_ctypes.py", f"regfb_bench_{prefix}_ctypes")
+    fast = _fast_call(ct, lib, [k for _, k in ins])
+    library = ct.Library(str(lib))
+    cb = load_backend(model, "c", generated_dir=gen)
+    variants = {
+        "fast_call": _time_python(fast, py_states, seconds, reps)[0],
+        "library_call": _time_python(library.controller, py_states, seconds, reps)[0],
+        "backend_numpy": _time_python(cb.controller, np_states, seconds, reps)[0],
+    }
+    res["c_python_binding_step_ns"] = variants["fast_call"]
+    res["c_python_binding_variants_ns"] = variants
+    pure = _load_py(gen / f"{prefix}.py", f"regfb_bench_{prefix}_pure")
+    res["python_generated_step_ns"] = _time_python(pure.controller, py_states, seconds, reps)[0]
+    res["casadi_function_step_ns"] = _time_python(f, np_states, seconds, reps)[0]
+    res["casadi_buffer_step_ns"] = _time_python(_casadi_buffer_call(f), np_states, seconds,
+                                                reps)[0]
+    res["python_loop_overhead_ns"] = _time_python(lambda *a: None, py_states, seconds, reps)[0]
+    got = fast(*py_states[0])
+    res["c_python_binding_check_max_rel_diff"] = _max_rel(
+        [np.concatenate([np.array(v) for v in got])], [ref_out[0]])
+
+    # ---- NumPy reference ---------------------------------------------------------------------
+    say("NumPy reference")
+    ref, why = _load_reference(spec_path)
+    if ref is None:
+        res["numpy_reference_step_ns"] = None
+        res["numpy_reference_check"] = {"skipped": why}
+    else:
+        check_states = list(states) + _trajectory_states(model, 2.0 if quick else 20.0)
+        worst = 0.0
+        worst_state = None
+        for st in check_states:
+            args = [v if v.size > 1 else float(v[0]) for v in st]
+            d = _max_rel(ref.controller(*args), [np.asarray(v).ravel() for v in f(*args)])
+            if d > worst:
+                worst, worst_state = d, [np.asarray(v).tolist() for v in st]
+        ok = worst <= NUMPY_REFERENCE_TOLERANCE
+        res["numpy_reference_check"] = {
+            "max_rel_diff": worst,
+            "tolerance": NUMPY_REFERENCE_TOLERANCE,
+            "states": len(check_states),
+            "worst_state": worst_state,
+            "passed": ok,
+            "compared_with": "model.functions['controller'] (bit-identical to the generated C, "
+                             "see c_harness_check)",
+            "metric": "max over states and outputs of ||ref - gen||_inf / max(||gen||_inf, 1e-9)",
+            "qdd_r": "complex step, exact to rounding (not a real finite difference)",
+        }
+        res["numpy_reference_step_ns"] = _time_python(ref.controller, np_states, seconds,
+                                                      reps)[0]
+
+    # ---- simulation throughput ---------------------------------------------------------------
+    say("simulation throughput")
+    dur = 0.3 if quick else 30.0
+    thr: dict[str, float] = {}
+    walls: dict[str, float] = {}
+    finals: dict[str, np.ndarray] = {}
+    for kind in ("symbolic", "python", "c"):
+        r = simulate(model, backend=kind, mode="sampled", duration=dur, rate_hz=_SIM_RATE_HZ,
+                     generated_dir=str(gen))
+        walls[kind] = float(r.metrics["wall_time_s"])
+        thr[kind] = float(r.metrics["duration"]) / walls[kind]
+        finals[kind] = np.concatenate([r.q[-1], r.qd[-1], r.theta_hat[-1]])
+    res["sim_throughput"] = thr
+    res["sim_wall_s"] = walls
+    res["sim_duration_s"] = dur
+    res["sim_rate_hz"] = _SIM_RATE_HZ
+    steps = int(round(dur * _SIM_RATE_HZ))
+    out = _run([str(exe), "loop", str(steps), repr(1.0 / _SIM_RATE_HZ)], gen, "harness loop")
+    vals = [float(v) for v in out.split()]
+    res["c_closed_loop_sim_throughput"] = dur / vals[0]
+    res["c_closed_loop_wall_s"] = vals[0]
+    res["c_closed_loop_final_state_max_abs_diff_vs_simulate"] = float(
+        np.max(np.abs(np.array(vals[1:]) - finals["c"])))
+    res["c_backend_30s_sampled_wall_s"] = walls["c"] if dur == 30.0 else None
+
+    # ---- ratios (same run) ---------------------------------------------------------------------
+    c = res["c_step_ns"]
+    ratios = {
+        "speedup_vs_casadi_function": res["casadi_function_step_ns"] / c,
+        "speedup_vs_casadi_buffer": res["casadi_buffer_step_ns"] / c,
+        "speedup_vs_python_generated": res["python_generated_step_ns"] / c,
+        "speedup_vs_numpy": (res["numpy_reference_step_ns"] / c
+                             if res["numpy_reference_step_ns"] else None),
+        "binding_overhead_ns": res["c_python_binding_step_ns"] - c,
+        "binding_speedup_vs_casadi_function":
+            res["casadi_function_step_ns"] / res["c_python_binding_step_ns"],
+        "c_closed_loop_vs_c_backend_sim": res["c_closed_loop_sim_throughput"] / thr["c"],
+    }
+    res["ratios"] = ratios
+    res["targets"] = _targets(res)
+    return res
+
+
+def _targets(res: dict[str, Any]) -> list[dict[str, Any]]:
+    flat = {**res, **res["ratios"]}
+    out = []
+    for key, limit, kind, text in TARGETS.get(res["name"], _DEFAULT_TARGETS):
+        val = flat.get(key)
+        met = None if val is None else (val <= limit if kind == "max" else val >= limit)
+        out.append({"target": text, "key": key, "limit": limit, "value": val, "met": met})
+    return out
+
+
+# ------------------------------------------------------------------------------------------------
+# several specs
+
+
+def bench(spec_paths: Sequence[str | os.PathLike[str]], *, quick: bool = False,
+          log: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Benchmark every spec; one object: ``machine``, ``quick``, ``specs`` (name -> results),
+    ``scaling`` (:func:`scaling_rows`) and ``passed`` (every correctness check passed)."""
+    machine = machine_info()
+    specs: dict[str, Any] = {}
+    for path in spec_paths:
+        say = (lambda msg, _p=path: log(f"{_p}: {msg}")) if log else None
+        r = bench_spec(path, quick=quick, log=say)
+        specs[r["name"]] = r
+    passed = all(
+        r["c_harness_check"]["passed"]
+        and r["numpy_reference_check"].get("passed", True)
+        and r["c_python_binding_check_max_rel_diff"] <= 1e-12
+        for r in specs.values())
+    try:
+        machine["loadavg_end"] = [round(v, 2) for v in os.getloadavg()]
+    except OSError:
+        machine["loadavg_end"] = None
+    return {"machine": machine, "quick": quick, "specs": specs,
+            "scaling": scaling_rows(specs.values()), "passed": passed,
+            "python_executable": sys.executable}
+
+
+_SCALING_COLUMNS = (
+    ("spec", "spec"), ("n", "n"), ("dim x", "nx"), ("features m", "m"), ("p", "p"),
+    ("CasADi ops", "casadi_operation_count"),
+    ("instructions / step", "callgrind_instructions_per_step"),
+    ("C step ns", "c_step_ns"), ("core .c bytes", "core_c"),
+    ("core .text bytes", "core_object_text"), ("controller .text bytes", "controller_text"),
+    ("generate + compile s", "generate_and_compile_s"),
+)
+
+
+def scaling_rows(results: Any) -> list[dict[str, Any]]:
+    """One row per benchmarked spec (any specs): dimensions, instruction count, code size and
+    generation time, sorted by (n, dim x, m)."""
+    rows = []
+    for r in results:
+        d = r["dimensions"]
+        rows.append({
+            "spec": r["name"], **d,
+            "casadi_operation_count": r["casadi_operation_count"],
+            "callgrind_instructions_per_step": r["callgrind_instructions_per_step"],
+            "c_step_ns": r["c_step_ns"],
+            **{k: r["generated_code_bytes"][k]
+               for k in ("core_c", "core_object_text", "controller_text")},
+            "generate_and_compile_s": r["generate_and_compile_s"],
+        })
+    return sorted(rows, key=lambda row: (row["n"], row["nx"], row["m"], row["spec"]))
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, float):
+        if v >= 100:
+            return f"{v:,.0f}"
+        return f"{v:.3g}"
+    if isinstance(v, int):
+        return f"{v:,}"
+    return str(v)
+
+
+def scaling_markdown(rows: Sequence[dict[str, Any]]) -> str:
+    """The scaling table (:func:`scaling_rows`) as Markdown."""
+    head = "| " + " | ".join(h for h, _ in _SCALING_COLUMNS) + " |"
+    sep = "|" + "|".join("---" for _ in _SCALING_COLUMNS) + "|"
+    body = ["| " + " | ".join(_fmt(r.get(k)) for _, k in _SCALING_COLUMNS) + " |" for r in rows]
+    return "\n".join([head, sep, *body])
+
+
+def summary_lines(result: dict[str, Any]) -> list[str]:
+    """Human-readable report of :func:`bench`."""
+    m = result["machine"]
+    lines = [f"machine: {m['cpu_model']}, {m['logical_cpus']} logical CPUs, python "
+             f"{m['python']}, casadi {m['casadi']}, {m['cc']}"]
+    keys = ["c_step_ns", "c_python_binding_step_ns", "python_generated_step_ns",
+            "casadi_function_step_ns", "casadi_buffer_step_ns", "numpy_reference_step_ns",
+            "callgrind_instructions_per_step", "casadi_operation_count",
+            "generate_and_compile_s", "c_closed_loop_sim_throughput"]
+    for name, r in result["specs"].items():
+        lines.append(f"{name}:")
+        for k in keys:
+            lines.append(f"  {k:>36}: {_fmt(r.get(k))}")
+        for k, v in r["generated_code_bytes"].items():
+            lines.append(f"  {'generated_code_bytes.' + k:>36}: {_fmt(v)}")
+        for k, v in r["sim_throughput"].items():
+            lines.append(f"  {'sim_throughput.' + k:>36}: {_fmt(v)} sim s / wall s")
+        for k, v in r["ratios"].items():
+            lines.append(f"  {k:>36}: {_fmt(v)}")
+        chk = r["numpy_reference_check"]
+        if "skipped" in chk:
+            lines.append(f"  numpy reference: {chk['skipped']}")
+        else:
+            lines.append(f"  numpy reference vs generated: max rel diff {chk['max_rel_diff']:.2e}"
+                         f" over {chk['states']} states (tolerance {chk['tolerance']:.0e}): "
+                         f"{'ok' if chk['passed'] else 'FAILED'}")
+        for t in r["targets"]:
+            met = {True: "met", False: "MISSED", None: "not measured"}[t["met"]]
+            lines.append(f"  target {t['target']}: {_fmt(t['value'])} -> {met}")
+    lines.append("")
+    lines.append(scaling_markdown(result["scaling"]))
+    return lines
