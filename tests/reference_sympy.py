@@ -805,3 +805,18 @@ def q_strata(ref: Reference, rng, size: int, avoid_singular: float = 1e-3) -> di
     for k, v in out.items():
         out[k] = v[np.abs(np.sin(v[:, 1])) >= avoid_singular]
     return out
+
+
+def fd_grad(f, x, h):
+    """Central differences of f: (S, n) -> (S, ...) along each column of x, Richardson
+    extrapolated from steps h and h/2 (truncation O(h^4); rounding ~ 3 eps |f| / h)."""
+
+    def central(hh):
+        cols = []
+        for k in range(x.shape[1]):
+            e = np.zeros_like(x)
+            e[:, k] = hh
+            cols.append((f(x + e) - f(x - e)) / (2 * hh))
+        return np.stack(cols, axis=-1)
+
+    return (4 * central(h / 2) - central(h)) / 3

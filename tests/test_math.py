@@ -38,7 +38,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from reference_sympy import SPEC_PATH, Reference, q_strata, x_strata, xd_samples  # noqa: E402
+from reference_sympy import SPEC_PATH, Reference, fd_grad, q_strata, x_strata, xd_samples  # noqa: E402
 
 EPS = np.finfo(float).eps
 H = 1e-6
@@ -159,18 +159,6 @@ def assert_ref(got, want, what, rtol=RTOL_REF, floor=1e-12):
         )
 
 
-def fd_grad(f, x, h=H):
-    """d f / d x per column of x; Richardson of central differences with h and h/2."""
-
-    def central(hh):
-        cols = []
-        for k in range(x.shape[1]):
-            e = np.zeros_like(x)
-            e[:, k] = hh
-            cols.append((f(x + e) - f(x - e)) / (2 * hh))
-        return np.stack(cols, axis=-1)
-
-    return (4 * central(h / 2) - central(h)) / 3
 
 
 def assert_fd(fd, ad, fsize, what, h=H):
@@ -213,8 +201,8 @@ def test_kinematics_vs_reference_and_fd(ev, ref, samples):
     assert_ref(out["r"], q, "r = q")
     assert_ref(out["J_r"], ref.J_r(q), "J_r = I")
     fsz = _scale(out["x"])
-    assert_fd(fd_grad(lambda z: ev("kinematics", z)["x"], q), out["J_x"], fsz, "J_x FD")
-    assert_fd(fd_grad(lambda z: ev("kinematics", z)["r"], q), out["J_r"], _scale(q), "J_r FD")
+    assert_fd(fd_grad(lambda z: ev("kinematics", z)["x"], q, H), out["J_x"], fsz, "J_x FD")
+    assert_fd(fd_grad(lambda z: ev("kinematics", z)["r"], q, H), out["J_r"], _scale(q), "J_r FD")
 
 
 # ----------------------------------------------------------------------------- potentials
@@ -226,7 +214,7 @@ def test_potential_r_vs_reference_and_fd(ev, ref, samples):
     assert_ref(out["P_R"], P_R, "P_R (32)")
     assert_ref(out["de_r"], de_r, "de_r (33)")
     kpa = float(ref.k_p * ref.alpha_r)
-    fd = fd_grad(lambda z: ev("potential_r", z)["P_R"], q) / kpa
+    fd = fd_grad(lambda z: ev("potential_r", z)["P_R"], q, H) / kpa
     assert_fd(fd, out["de_r"], np.abs(out["P_R"]) / kpa, "de_r vs FD of P_R")
 
 
@@ -244,7 +232,7 @@ def test_potential_x_vs_reference_and_fd(ev, ref, samples):
     assert_ref(out["P_D"], P_D, "P_D (40)")
     assert_ref(out["de_x"], de_x, "de_x (41) vs SymPy diff")
     kpa = float(ref.k_p * ref.alpha_x)
-    fd = fd_grad(lambda z: ev("potential_x", z, xd)["P_D"], x) / kpa
+    fd = fd_grad(lambda z: ev("potential_x", z, xd)["P_D"], x, H) / kpa
     assert_fd(fd, out["de_x"], np.abs(out["P_D"]) / kpa, "de_x vs FD of P_D")
 
 
@@ -290,7 +278,7 @@ def test_weight_vs_reference_and_fd(ev, ref, samples):
     assert np.count_nonzero((w > 0) & (w < 1)) > 60, "weight transition bands not sampled"
     assert_ref(out["w"], w, "w (A.1)-(A.3)")
     assert_ref(out["dw_dx"][:, 0, :], dw, "dw/dx")
-    fd = fd_grad(lambda z: ev("weight", z)["w"], x)
+    fd = fd_grad(lambda z: ev("weight", z)["w"], x, H)
     assert_fd(fd, out["dw_dx"][:, 0, :], np.maximum(np.abs(out["w"]), 1.0), "dw/dx vs FD of w")
 
 

@@ -18,7 +18,7 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from reference_sympy import SPEC_PATH, Reference, q_strata, x_strata, xd_samples  # noqa: E402
+from reference_sympy import SPEC_PATH, Reference, fd_grad, q_strata, x_strata, xd_samples  # noqa: E402
 
 EPS = np.finfo(float).eps
 
@@ -47,20 +47,6 @@ def _close(a, b, rtol, atol=0.0, what=""):
         raise AssertionError(f"{what}: {bad.sum()} entries off; worst at {i}: {a[i]!r} vs {b[i]!r}")
 
 
-def _fd_grad(f, x, h):
-    """Central differences of f: (S, n) -> (S, ...) along each column of x, Richardson
-    extrapolated from steps h and h/2 (truncation O(h^4); rounding ~ 3 eps |f| / h)."""
-
-    def central(hh):
-        cols = []
-        for k in range(x.shape[1]):
-            e = np.zeros_like(x)
-            e[:, k] = hh
-            cols.append((f(x + e) - f(x - e)) / (2 * hh))
-        return np.stack(cols, axis=-1)
-
-    return (4 * central(h / 2) - central(h)) / 3
-
 
 def test_explicit_gradients_42_45_equal_sympy_diff(ref, rng):
     x = _all(x_strata(ref, rng, 300))
@@ -85,17 +71,17 @@ def test_gradients_vs_finite_differences(ref, rng):
     xd = xd_samples(ref, rng, x.shape[0])
     h = 1e-6
     P, de = ref.potential_x(x, xd)
-    fd = _fd_grad(lambda z: ref.potential_x(z, xd)[0], x, h) / float(ref.k_p * ref.alpha_x)
+    fd = fd_grad(lambda z: ref.potential_x(z, xd)[0], x, h) / float(ref.k_p * ref.alpha_x)
     # rounding error of central differences ~ eps |P| / h; truncation ~ h^2 |P'''|
     _close(fd, de, 1e-6, 10 * EPS * np.abs(P)[:, None] / h + 1e-9 * np.abs(de).max(), "de_x FD")
     w, dw = ref.weight(x)
-    fdw = _fd_grad(lambda z: ref.weight(z)[0], x, h)
+    fdw = fd_grad(lambda z: ref.weight(z)[0], x, h)
     _close(fdw, dw, 1e-6, 10 * EPS / h, "dw FD")
     q = _all(q_strata(ref, rng, 200))
     xq, J = ref.kinematics(q)
-    _close(_fd_grad(lambda z: ref.kinematics(z)[0], q, h), J, 1e-7, 10 * EPS / h, "J_x FD")
+    _close(fd_grad(lambda z: ref.kinematics(z)[0], q, h), J, 1e-7, 10 * EPS / h, "J_x FD")
     P_R, de_r = ref.potential_r(q)
-    fdr = _fd_grad(lambda z: ref.potential_r(z)[0], q, h) / float(ref.k_p * ref.alpha_r)
+    fdr = fd_grad(lambda z: ref.potential_r(z)[0], q, h) / float(ref.k_p * ref.alpha_r)
     _close(fdr, de_r, 1e-6, 10 * EPS * np.abs(P_R)[:, None] / h, "de_r FD")
 
 
