@@ -37,7 +37,7 @@ import numpy as np
 import sympy as sp
 import yaml
 
-__all__ = ["Reference", "SPEC_PATH", "load_yaml", "ik", "x_strata", "xd_samples", "q_strata"]
+__all__ = ["Reference", "SPEC_PATH", "load_yaml", "ik", "x_strata", "xd_samples", "q_strata", "fd_grad"]
 
 SPEC_PATH = Path(__file__).resolve().parent.parent / "specs" / "paper_5_1_singularity.yaml"
 
