@@ -28,6 +28,7 @@ from .expr import constant_value, parse_expression
 from .spec import (
     Adaptation,
     BoxRegion,
+    Camera,
     Codegen,
     Controller,
     DesiredExternal,
@@ -35,11 +36,14 @@ from .spec import (
     DHLink,
     ExpressionRegion,
     Feature,
+    FeaturePoint,
     JointRegion,
     Link,
     PlantLink,
     ReachingRegion,
     Robot,
+    Sensor,
+    SensorRegion,
     Simulation,
     Spec,
     SuperellipseRegion,
@@ -452,6 +456,8 @@ class _Builder:
         self.why_x = ""
         self.r_kind = "joint"
         self.robot_kind = "planar"
+        self.m = 1
+        self.task_vars: tuple[TaskVariable, TaskVariable] | None = None
 
     # -- top level ------------------------------------------------------------------------
     def build(self) -> dict[str, Any]:
@@ -480,9 +486,10 @@ class _Builder:
             ge=2,
         )
         reaching, desired = self.regions(top["regions"])
-        trajectory = self.trajectory(top["trajectory"], desired[2])
-        feature = Feature(
-            external=desired[0], internal=desired[1], task=desired[2], trajectory=trajectory
+        trajectories = self.trajectories(top["trajectory"], [d[2] for d in desired])
+        features = tuple(
+            Feature(external=d[0], internal=d[1], task=d[2], trajectory=tr)
+            for d, tr in zip(desired, trajectories, strict=True)
         )
         controller = self.controller(top["controller"])
         adaptation = self.adaptation(top["adaptation"])
@@ -495,7 +502,7 @@ class _Builder:
             r=r,
             x=x,
             reaching=reaching,
-            features=(feature,),
+            features=features,
             N=N,
             controller=controller,
             adaptation=adaptation,
@@ -597,43 +604,121 @@ class _Builder:
         out = []
         for sym in ("r", "x"):
             p = f"task.{sym}"
-            tm = c.mapping(m[sym], p, ("kind",), ("tool",), f" (task variable {sym})")
-            kind = c.choice(tm["kind"], f"{p}.kind", ("joint", "cartesian"))
-            tool: tuple[float, ...] = (0.0,) * dim_p
-            if "tool" in tm:
-                if kind != "cartesian":
+            tm = c.mapping(m[sym], p, ("kind",), ("tool", "link", "points", "camera"),
+                           f" (task variable {sym})")
+            kind = c.choice(tm["kind"], f"{p}.kind", ("joint", "cartesian", "image"))
+            for key in ("tool", "link", "points", "camera"):
+                if key in tm and kind == "joint":
                     raise c.error(
-                        f"{p}.tool",
-                        f"a tool offset is only used with kind 'cartesian', found kind '{kind}'",
+                        f"{p}.{key}",
+                        f"'{key}' is only used with kind 'cartesian' or 'image', found kind "
+                        "'joint'",
                     )
-                if spatial:
-                    tool = c.vector(tm["tool"], f"{p}.tool", "tool", length=3,
-                                    why=" (x, y, z in the last DH frame)")
-                else:
-                    tool = self._pair(tm["tool"], f"{p}.tool", "tool")
-            out.append(TaskVariable(kind=kind, tool=tool))  # type: ignore[arg-type]
+            if "camera" in tm and kind != "image":
+                raise c.error(f"{p}.camera",
+                              f"a camera is only used with kind 'image', found kind '{kind}'")
+            if kind == "image" and "camera" not in tm:
+                raise c.error(f"{p}.camera", f"missing key 'camera' in '{p}' (kind 'image' "
+                              "needs a camera model: affine or pinhole)")
+            points: list[FeaturePoint] = []
+            if "points" in tm:
+                for key in ("tool", "link"):
+                    if key in tm:
+                        raise c.error(f"{p}.{key}", f"give either '{key}' or 'points' (a list "
+                                      "of {link, tool} per feature point), not both")
+                items = c.list_(tm["points"], f"{p}.points", what="feature points",
+                                min_length=1, why=" ({link, tool} mappings)")
+                if sym == "r" and len(items) != 1:
+                    raise c.error(f"{p}.points", "expected exactly one point for r (the "
+                                  f"reaching variable is one point), found {len(items)}")
+                for i, item in enumerate(items):
+                    pp = f"{p}.points[{i}]"
+                    pm = c.mapping(item, pp, (), ("link", "tool"), " (a feature point)")
+                    points.append(self._point(pm, pp, dim_p))
+            elif kind != "joint":
+                points.append(self._point(tm, p, dim_p))
+            camera = self.camera(tm["camera"], f"{p}.camera") if "camera" in tm else None
+            if camera is not None and camera.model == "affine" and spatial:
+                raise c.error(f"{p}.camera.model", "the affine camera looks down on a planar "
+                              "robot; use model 'pinhole' for a DH robot")
+            out.append(TaskVariable(kind=kind, points=tuple(points),  # type: ignore[arg-type]
+                                    camera=camera))
         r, x = out
+        self.task_vars = (r, x)
         self.r_kind = r.kind
-        self.dim_r = self.n if r.kind == "joint" else dim_p
-        self.dim_x = self.n if x.kind == "joint" else dim_p
-        point = ("a 3-D point (DH robot)" if spatial else "a point in the plane")
-        self.why_r = (
-            f" (one per component of r = q: {self.n} joints)"
-            if r.kind == "joint"
-            else f" (one per component of r: kind 'cartesian' is {point})"
-        )
-        self.why_x = (
-            f" (one per component of x = q: {self.n} joints)"
-            if x.kind == "joint"
-            else f" (one per component of x: kind 'cartesian' is {point})"
-        )
+        self.m = len(x.points) if x.kind != "joint" else 1
+        dims = {"joint": self.n, "cartesian": dim_p, "image": 2}
+        self.dim_r = dims[r.kind] * (len(r.points) if r.kind != "joint" else 1)
+        self.dim_x = dims[x.kind]  # per feature point
+        what = {"joint": f"r = q: {self.n} joints",
+                "cartesian": "kind 'cartesian' is " + ("a 3-D point (DH robot)" if spatial
+                                                       else "a point in the plane"),
+                "image": "kind 'image' is the 2 image coordinates of a point"}
+        self.why_r = f" (one per component of r: {what[r.kind]})"
+        self.why_x = (f" (one per component of x: {what[x.kind]})".replace("r = q", "x = q")
+                      if self.m == 1 else
+                      f" (one per component of a feature point of x: {what[x.kind]})")
         return r, x
+
+    def _point(self, pm: dict[str, Any], p: str, dim_p: int) -> FeaturePoint:
+        c = self.c
+        link = c.integer(pm.get("link", self.n), f"{p}.link", "link", ge=1, le=self.n)
+        tool: tuple[float, ...] = (0.0,) * dim_p
+        if "tool" in pm:
+            if dim_p == 3:
+                tool = c.vector(pm["tool"], f"{p}.tool", "tool", length=3,
+                                why=" (x, y, z in the DH frame of the link; default the last DH frame)")
+            else:
+                tool = self._pair(pm["tool"], f"{p}.tool", "tool")
+        return FeaturePoint(link=link, tool=tool)
+
+    def camera(self, value: Any, p: str) -> Camera:
+        c = self.c
+        model0 = value.get("model") if isinstance(value, dict) else None
+        keys = {"affine": ("scale", "rotation", "offset"),
+                "pinhole": ("focal", "principal", "position", "rpy")}
+        opt = keys.get(model0, keys["affine"] + keys["pinhole"]) + ("units",)
+        m = c.mapping(value, p, ("model",), opt, " (a camera model)")
+        model: Any = c.choice(m["model"], f"{p}.model", ("affine", "pinhole"))
+        units = c.string(m.get("units", "px" if model == "pinhole" else ""), f"{p}.units")
+        if model == "affine":
+            scale = self._pair2(m.get("scale", [1, 1]), f"{p}.scale", "scale",
+                                " (image units per metre along each image axis)")
+            for k in range(2):
+                if scale[k] == 0:
+                    raise c.error(f"{p}.scale[{k}]", "expected a non-zero scale (image units "
+                                  "per metre), found 0")
+            return Camera(model="affine", scale=scale,
+                          rotation=c.number(m.get("rotation", 0.0), f"{p}.rotation", "rotation"),
+                          offset=self._pair2(m.get("offset", [0, 0]), f"{p}.offset", "offset",
+                                             " (image coordinates of the world origin)"),
+                          units=units)
+        if "focal" not in m:
+            raise c.error(f"{p}.focal", f"missing key 'focal' in '{p}' (f_x, f_y in pixels)")
+        focal = c.vector(m["focal"], f"{p}.focal", "focal", length=2, gt=0,
+                         why=" (f_x, f_y in pixels)")
+        principal = self._pair2(m.get("principal", [0, 0]), f"{p}.principal", "principal",
+                                " (c_x, c_y in pixels)")
+        position = (c.vector(m["position"], f"{p}.position", "position", length=3,
+                             why=" (camera origin in the world frame, m)")
+                    if "position" in m else (0.0, 0.0, 0.0))
+        rpy = (c.vector(m["rpy"], f"{p}.rpy", "rpy", length=3,
+                        why=" (roll, pitch, yaw of the camera frame; optical axis = camera z)")
+               if "rpy" in m else (0.0, 0.0, 0.0))
+        return Camera(model="pinhole", focal=(focal[0], focal[1]), principal=principal,
+                      position=(position[0], position[1], position[2]),
+                      rpy=(rpy[0], rpy[1], rpy[2]), units=units)
+
+    def _pair2(self, value: Any, path: str, name: str, why: str) -> tuple[float, float]:
+        v = self.c.vector(value, path, name, length=2, why=why)
+        return (v[0], v[1])
 
     # -- regions --------------------------------------------------------------------------
     def regions(
         self, value: Any
     ) -> tuple[
-        tuple[ReachingRegion, ...], tuple[DesiredExternal, tuple[DesiredInternal, ...], TaskRegion]
+        tuple[ReachingRegion, ...],
+        list[tuple[DesiredExternal, tuple[DesiredInternal, ...], TaskRegion]],
     ]:
         c = self.c
         m = c.mapping(value, "regions", ("reaching", "desired"))
@@ -645,24 +730,40 @@ class _Builder:
             for i, item in enumerate(items):
                 reaching.append(self.reaching_region(item, f"{p}[{i}]", side))
 
-        dm = c.mapping(m["desired"], "regions.desired", ("external", "task"), ("internal",))
+        raw = m["desired"]
+        if isinstance(raw, list):
+            items = c.list_(raw, "regions.desired", what="feature-point mappings",
+                            length=self.m, why=f" (one per feature point of x: {self.m})")
+            paths = [f"regions.desired[{i}]" for i in range(len(items))]
+        else:
+            if self.m != 1:
+                raise c.error("regions.desired", f"expected a list of {self.m} mappings (one "
+                              f"per feature point of x), found {_describe(raw)}")
+            items, paths = [raw], ["regions.desired"]
+        desired = [self.feature_regions(item, pd) for item, pd in zip(items, paths, strict=True)]
+        return tuple(reaching), desired
+
+    def feature_regions(
+        self, value: Any, pd: str
+    ) -> tuple[DesiredExternal, tuple[DesiredInternal, ...], TaskRegion]:
+        c = self.c
+        dm = c.mapping(value, pd, ("external", "task"), ("internal",),
+                       " (the x-regions of a feature point)")
         ext_items = c.list_(
             dm["external"],
-            "regions.desired.external",
+            f"{pd}.external",
             what="external x-region",
             length=1,
-            why=" (one per feature point; exactly one feature point is supported)",
+            why=" (exactly one per feature point; for several feature points list them in "
+            "task.x.points and make regions.desired a list, one mapping per point)",
         )
-        external = self.desired_external(ext_items[0], "regions.desired.external[0]")
-        int_items = c.list_(
-            dm.get("internal", []), "regions.desired.internal", what="internal x-regions"
-        )
+        external = self.desired_external(ext_items[0], f"{pd}.external[0]")
+        int_items = c.list_(dm.get("internal", []), f"{pd}.internal", what="internal x-regions")
         internal = tuple(
-            self.desired_internal(item, f"regions.desired.internal[{j}]")
-            for j, item in enumerate(int_items)
+            self.desired_internal(item, f"{pd}.internal[{j}]") for j, item in enumerate(int_items)
         )
-        task = self.task_region(dm["task"], "regions.desired.task")
-        return tuple(reaching), (external, internal, task)
+        task = self.task_region(dm["task"], f"{pd}.task")
+        return external, internal, task
 
     def reaching_region(self, value: Any, p: str, side: str) -> ReachingRegion:
         c = self.c
@@ -848,22 +949,35 @@ class _Builder:
         return TaskRegion(lower=lower, upper=upper, k_T=k_T)
 
     # -- trajectory -----------------------------------------------------------------------
-    def trajectory(self, value: Any, task: TaskRegion) -> Trajectory:
+    def trajectories(self, value: Any, tasks: list[TaskRegion]) -> list[Trajectory]:
+        """``trajectory``: one mapping (one feature point) or a list, one per feature point."""
         c = self.c
-        m = c.mapping(value, "trajectory", ("constant", "varying", "period"))
+        if isinstance(value, list):
+            items = c.list_(value, "trajectory", what="trajectory mappings", length=self.m,
+                            why=f" (one per feature point of x: {self.m})")
+            return [self.trajectory(item, task, f"trajectory[{i}]")
+                    for i, (item, task) in enumerate(zip(items, tasks, strict=True))]
+        if self.m != 1:
+            raise c.error("trajectory", f"expected a list of {self.m} trajectory mappings (one "
+                          f"per feature point of x), found {_describe(value)}")
+        return [self.trajectory(value, tasks[0], "trajectory")]
+
+    def trajectory(self, value: Any, task: TaskRegion, tp: str = "trajectory") -> Trajectory:
+        c = self.c
+        m = c.mapping(value, tp, ("constant", "varying", "period"))
         constant = c.vector(
-            m["constant"], "trajectory.constant", "constant", length=self.dim_x, why=self.why_x
+            m["constant"], f"{tp}.constant", "constant", length=self.dim_x, why=self.why_x
         )
         items = c.list_(
             m["varying"],
-            "trajectory.varying",
+            f"{tp}.varying",
             what="expressions of t",
             length=self.dim_x,
             why=self.why_x,
         )
         exprs = []
         for k, item in enumerate(items):
-            p = f"trajectory.varying[{k}]"
+            p = f"{tp}.varying[{k}]"
             if isinstance(item, bool) or not isinstance(item, (str, int, float)):
                 raise c.error(p, f"expected an expression of t (a string), found {_describe(item)}")
             if isinstance(item, float) and not math.isfinite(item):
@@ -872,7 +986,7 @@ class _Builder:
                 exprs.append(parse_expression(str(item), ("t",)))
             except ExpressionError as exc:
                 raise c.expr_error(p, exc) from None
-        period = c.number(m["period"], "trajectory.period", "period", gt=0)
+        period = c.number(m["period"], f"{tp}.period", "period", gt=0)
 
         # x_d = x_c + w x_v(t) with 0 <= w <= 1 (Eq. 49): both x_c and x_c + x_v(t) must lie
         # strictly inside the task region (then the whole segment does).
@@ -880,13 +994,13 @@ class _Builder:
         for k in range(self.dim_x):
             if not lo[k] < constant[k] < hi[k]:
                 raise c.error(
-                    f"trajectory.constant[{k}]",
+                    f"{tp}.constant[{k}]",
                     f"expected lower[{k}] = {_fmt(lo[k])} < constant[{k}] < upper[{k}] = "
                     f"{_fmt(hi[k])} (x_d = x_c where w = 0 must lie inside the task region "
                     f"regions.desired.task), found {_fmt(constant[k])}",
                 )
         for k, expr in enumerate(exprs):
-            p = f"trajectory.varying[{k}]"
+            p = f"{tp}.varying[{k}]"
             for j in range(TRAJECTORY_SAMPLES):
                 t = period * j / TRAJECTORY_SAMPLES
                 try:
@@ -902,7 +1016,7 @@ class _Builder:
                         f"the desired trajectory leaves the task region: x_d[{k}](t) = "
                         f"{_fmt(constant[k])} + ({expr.text}) = {_fmt(xd)} at t = {t:.6g} s is "
                         f"not strictly between lower[{k}] = {_fmt(lo[k])} and upper[{k}] = "
-                        f"{_fmt(hi[k])} (regions.desired.task)",
+                        f"{_fmt(hi[k])} (the task region)",
                     )
         return Trajectory(constant=constant, varying=tuple(e.text for e in exprs), period=period)
 
@@ -956,7 +1070,7 @@ class _Builder:
             value,
             "simulation",
             ("q0", "duration", "rate_hz"),
-            ("plant", "qd0", "rtol", "atol", "mode", "backend", "checks"),
+            ("plant", "qd0", "rtol", "atol", "mode", "backend", "checks", "sensors"),
         )
         n = self.n
         why = f" (one per joint: {n} joints)"
@@ -995,7 +1109,16 @@ class _Builder:
             for key in CHECK_KEYS:
                 if key in cm:
                     checks.append((key, c.number(cm[key], f"simulation.checks.{key}", key)))
+        sensors: dict[str, Sensor] = {}
+        if "sensors" in m:
+            sm = c.mapping(m["sensors"], "simulation.sensors", (), ("x", "r"),
+                           " (sensor models of the task variables)")
+            for sym in ("x", "r"):
+                if sym in sm:
+                    sensors[sym] = self.sensor(sm[sym], f"simulation.sensors.{sym}", sym)
         return Simulation(
+            sensor_x=sensors.get("x"),
+            sensor_r=sensors.get("r"),
             checks=tuple(checks),
             plant=tuple(plant),
             q0=q0,
@@ -1006,6 +1129,55 @@ class _Builder:
             atol=c.number(m.get("atol", 1e-11), "simulation.atol", "atol", gt=0),
             mode=mode,
             backend=backend,
+        )
+
+    def sensor(self, value: Any, p: str, sym: str) -> Sensor:
+        c = self.c
+        assert self.task_vars is not None
+        tv = self.task_vars[0 if sym == "r" else 1]
+        m = c.mapping(value, p, (), ("camera", "field_of_view", "occlusions", "visibility",
+                                     "noise", "seed"), f" (the sensor of {sym})")
+        if tv.kind == "joint":
+            raise c.error(p, f"a sensor model needs task.{sym}.kind 'cartesian' or 'image' "
+                          f"(r = q is measured by the joint encoders), found 'joint'")
+        camera = None
+        if "camera" in m:
+            if tv.kind != "image":
+                raise c.error(f"{p}.camera", f"a true camera needs task.{sym}.kind 'image', "
+                              f"found '{tv.kind}'")
+            camera = self.camera(m["camera"], f"{p}.camera")
+            assert tv.camera is not None
+            if camera.model != tv.camera.model:
+                raise c.error(f"{p}.camera.model", f"expected the model's camera type "
+                              f"'{tv.camera.model}', found '{camera.model}'")
+        dim = 2 if tv.kind == "image" else (3 if self.robot_kind == "dh" else 2)
+        why = f" (one per coordinate of a point of {sym})"
+
+        def region(v: Any, rp: str) -> SensorRegion:
+            rm = c.mapping(v, rp, ("center", "semi_axes", "order"), (), " (a superellipse)")
+            return SensorRegion(
+                center=c.vector(rm["center"], f"{rp}.center", "center", length=dim, why=why),
+                semi_axes=c.vector(rm["semi_axes"], f"{rp}.semi_axes", "semi_axes",
+                                   length=dim, why=why, gt=0),
+                order=c.integer(rm["order"], f"{rp}.order", "order", even=True, ge=2),
+            )
+
+        fov = region(m["field_of_view"], f"{p}.field_of_view") if "field_of_view" in m else None
+        occl = None
+        if "occlusions" in m:
+            items = c.list_(m["occlusions"], f"{p}.occlusions", what="superellipse mappings")
+            occl = tuple(region(it, f"{p}.occlusions[{i}]") for i, it in enumerate(items))
+        vis = m.get("visibility", True)
+        if not isinstance(vis, bool):
+            raise c.error(f"{p}.visibility", f"expected true or false, found {_describe(vis)}")
+        if sym == "r" and ("field_of_view" in m or "occlusions" in m):
+            key = "field_of_view" if "field_of_view" in m else "occlusions"
+            raise c.error(f"{p}.{key}", "the r sensor is always visible (r-feedback must exist "
+                          "wherever x-feedback does not); remove this key")
+        return Sensor(
+            camera=camera, field_of_view=fov, occlusions=occl, visibility=vis and sym == "x",
+            noise=c.number(m.get("noise", 0.0), f"{p}.noise", "noise", ge=0),
+            seed=int(c.integer(m.get("seed", 0), f"{p}.seed", "seed", ge=0)),
         )
 
     def codegen(self, value: Any, name: str) -> Codegen:

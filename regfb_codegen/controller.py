@@ -115,12 +115,14 @@ def build(spec: Spec, *, dh_formulation: str | None = None) -> Model:
         "kinematics", [q], [x_q, Jx_q, r_q, Jr_q], ["q"], ["x", "J_x", "r", "J_r"]
     )
 
-    # ---- task-space symbols
+    # ---- task-space symbols: x and r as used by the law (the model's prediction x(q), r(q), or
+    # a measurement), and the visibility flag of each feature point
     xs = ca.SX.sym("x", nx)
     xds = ca.SX.sym("x_d", nx)
     rs = ca.SX.sym("r", nr)
     feats = spec.features
     m = len(feats)
+    vis = ca.SX.sym("visible", m)
     dims = [len(ft.external.center) for ft in feats]
     offs = np.cumsum([0] + dims)
     blk = [slice(int(offs[i]), int(offs[i + 1])) for i in range(m)]
@@ -159,25 +161,35 @@ def build(spec: Spec, *, dh_formulation: str | None = None) -> Model:
     x_v = ca.vertcat(*xv_parts)
     x_c = ca.DM(xc_parts)
     xv_dot = ca.jacobian(x_v, t)
-    w_full = ca.vertcat(*[ca.repmat(w[i], dims[i], 1) for i in range(m)])
-    x_d = x_c + w_full * x_v  # Eq. (49)
-    x_dn = x_c + x_v  # Eq. (48)
-    xb = ca.vertcat(*[task_boundary(x_blocks[i], x_d[blk[i]], ft.task) for i, ft in enumerate(feats)])
-    ratio = (xb - xs) / (xb - x_d)
-    A = ca.SX.zeros(nx, nx)
-    for i in range(m):
-        u = x_v[blk[i]] * ratio[blk[i]]
-        A[blk[i], blk[i]] = ca.mtimes(u, dw_dx[i, blk[i]])  # Eq. (51), block of (52)
-    xd_f = w_full * xv_dot * ratio  # Eq. (51)
+
+    def desired(w_: ca.SX, dw_: ca.SX) -> tuple[ca.SX, ...]:
+        """x_d (49), the nominal x_d (48), A and xd_f of (51)-(52) for a weight w_(x)."""
+        w_full = ca.vertcat(*[ca.repmat(w_[i], dims[i], 1) for i in range(m)])
+        x_d_ = x_c + w_full * x_v  # Eq. (49)
+        xb = ca.vertcat(*[task_boundary(x_blocks[i], x_d_[blk[i]], ft.task)
+                          for i, ft in enumerate(feats)])
+        ratio = (xb - xs) / (xb - x_d_)
+        A_ = ca.SX.zeros(nx, nx)
+        for i in range(m):
+            u = x_v[blk[i]] * ratio[blk[i]]
+            A_[blk[i], blk[i]] = ca.mtimes(u, dw_[i, blk[i]])  # Eq. (51), block of (52)
+        xd_f_ = w_full * xv_dot * ratio  # Eq. (51)
+        return x_d_, x_c + x_v, A_, xd_f_
+
+    x_d, x_dn, A, xd_f = desired(w, dw_dx)
     f_desired = ca.Function(
         "desired", [xs, t], [x_d, x_dn, A, xd_f], ["x", "t"], ["x_d", "x_d_nominal", "A", "xd_f"]
     )
 
-    # ---- compose with the kinematics
-    w_q, _ = f_weight(x_q)
-    xd_q, xdn_q, A_q, xdf_q = f_desired(x_q, t)
-    PD_q, dex_q = f_pot_x(x_q, xd_q)
-    PR_q, der_q = f_pot_r(r_q)
+    # ---- the law's task-space quantities with visibility (issue 3, measured x): a feature point
+    # that is not visible has no x-feedback and zero weight (so x_d = x_c, A = 0, xd_f = 0).
+    vis_full = ca.vertcat(*[ca.repmat(vis[i], dims[i], 1) for i in range(m)])
+    w_v = vis * w
+    dw_v = ca.mtimes(ca.diag(vis), dw_dx)
+    xd_v, xdn_v, A_v, xdf_v = desired(w_v, dw_v)
+    PD_v, dex_raw = f_pot_x(xs, xd_v)
+    dex_v = vis_full * dex_raw
+    PR_v, der_v = f_pot_r(rs)
 
     # ---- dynamics and regressor, Eqs. (1)-(2)
     spatial = robot.kind == "dh"
@@ -208,42 +220,62 @@ def build(spec: Spec, *, dh_formulation: str | None = None) -> Model:
     )
 
     # ---- reference velocity, Eq. (53), with the guarded pseudo-inverse (module docstring)
-    active = ca.mmax(w_q) > 0
+    active = ca.mmax(w_v) > 0
     G = ca.mtimes(Jx_q, Jx_q.T)
     G_safe = ca.if_else(active, G, ca.SX.eye(nx))
     Jp = ca.mtimes(Jx_q.T, small_inverse(G_safe))
-    B = ca.SX.eye(n) - ca.mtimes([Jp, A_q, Jx_q])
+    B = ca.SX.eye(n) - ca.mtimes([Jp, A_v, Jx_q])
     if spatial:
         # Woodbury: (I_n - U V)^-1 = I_n + U (I_nx - V U)^-1 V with U = J_x^+, V = A J_x: an
         # nx x nx inverse instead of n x n (exact; det(I_n - U V) = det(I_nx - V U)).
-        AJ = ca.mtimes(A_q, Jx_q)
+        AJ = ca.mtimes(A_v, Jx_q)
         B_small = ca.SX.eye(nx) - ca.mtimes(AJ, Jp)
         B_inv = ca.SX.eye(n) + ca.mtimes([Jp, small_inverse(B_small), AJ])
     else:
         B_inv = small_inverse(B)
     th_hat = ca.SX.sym("theta_hat", p)
     Ld = _diag(spec.adaptation.L_d, p, spec, "adaptation.L_d")
+    # q_r depends on q, t and the task variables the law uses; along the motion x and r move
+    # with the model Jacobians (Eqs. 3-4), so qdd_r = dq_r/dq qd + dq_r/dx J_x qd
+    # + dq_r/dr J_r qd + dq_r/dt, one forward directional derivative (no joint acceleration).
+    wrt = ca.vertcat(q, xs, rs, t)
+    direction = ca.vertcat(qd, ca.mtimes(Jx_q, qd), ca.mtimes(Jr_q, qd), 1)
 
     def law(kp_: Any, ax_: Any, ar_: Any, Ks_: Any, Ld_: Any) -> tuple[ca.SX, ...]:
         """Eqs. (53)-(55) for given gains (numbers, or symbols for the tunable controller)."""
-        rhs = ca.mtimes(Jp, xdf_q) - ax_ * ca.mtimes(Jx_q.T, dex_q) - ar_ * ca.mtimes(Jr_q.T, der_q)
+        rhs = ca.mtimes(Jp, xdf_v) - ax_ * ca.mtimes(Jx_q.T, dex_v) - ar_ * ca.mtimes(Jr_q.T, der_v)
         qd_r_ = ca.mtimes(B_inv, rhs)
-        if spatial:  # directional derivative (forward AD) instead of the full Jacobian
-            qdd_r_ = ca.jtimes(qd_r_, ca.vertcat(q, t), ca.vertcat(qd, 1))
-        else:
-            qdd_r_ = ca.mtimes(ca.jacobian(qd_r_, q), qd) + ca.jacobian(qd_r_, t)
+        qdd_r_ = ca.jtimes(qd_r_, wrt, direction)
         s_ = qd - qd_r_
         Y_ = f_reg(q, qd, qd_r_, qdd_r_)
-        v_ = ax_ * ca.mtimes(Jx_q.T, dex_q) + ar_ * ca.mtimes(Jr_q.T, der_q)
+        v_ = ax_ * ca.mtimes(Jx_q.T, dex_v) + ar_ * ca.mtimes(Jr_q.T, der_v)
         tau_ = -ca.mtimes(B.T, kp_ * v_) - ca.mtimes(Ks_, s_) + ca.mtimes(Y_, th_hat)  # (54)
         th_dot_ = -ca.mtimes([Ld_, Y_.T, s_])  # (55)
         return qd_r_, qdd_r_, s_, v_, tau_, th_dot_
 
-    qd_r, qdd_r, s, v, tau, th_dot = law(kp, ax, ar, Ks, Ld)
+    # substitutions: the model's prediction (x = x(q), r = r(q), every point visible), and the
+    # measured form (r = r(q) unless r comes from a sensor)
+    r_measured = spec.r.kind != "joint"
+    pred_in, pred_out = [xs, rs, vis], [x_q, r_q, ca.SX(ca.DM.ones(m))]
+    meas_in = [q, qd, t, th_hat, xs, vis] + ([rs] if r_measured else [])
+    meas_names = ["q", "qd", "t", "theta_hat", "x_meas", "visible"] + (["r_meas"] if r_measured else [])
+
+    def predicted(*exprs: ca.SX) -> list[ca.SX]:
+        return ca.substitute(list(exprs), pred_in, pred_out)
+
+    def measured(*exprs: ca.SX) -> list[ca.SX]:
+        return list(exprs) if r_measured else ca.substitute(list(exprs), [rs], [r_q])
+
+    qd_r_s, qdd_r_s, s_s, v_s, tau_s, th_dot_s = law(kp, ax, ar, Ks, Ld)
+    qd_r, qdd_r, s, v, tau, th_dot = predicted(qd_r_s, qdd_r_s, s_s, v_s, tau_s, th_dot_s)
     f_qd_ref = ca.Function("qd_ref", [q, t], [qd_r], ["q", "t"], ["qd_r"])
     f_qdd_ref = ca.Function("qdd_ref", [q, qd, t], [qdd_r], ["q", "qd", "t"], ["qdd_r"])
     f_ctl = ca.Function(
         "controller", [q, qd, t, th_hat], [tau, th_dot], ["q", "qd", "t", "theta_hat"],
+        ["tau", "theta_hat_dot"],
+    )
+    f_ctl_meas = ca.Function(
+        "controller_measured", meas_in, measured(tau_s, th_dot_s), meas_names,
         ["tau", "theta_hat_dot"],
     )
     # the same law with the controller gains as an input (codegen.gains: runtime)
@@ -253,7 +285,7 @@ def build(spec: Spec, *, dh_formulation: str | None = None) -> Model:
     *_, tau_g, th_dot_g = law(gains_sym[0], gains_sym[1], gains_sym[2],
                               ca.diag(gains_sym[3:3 + n]), ca.diag(gains_sym[3 + n:]))
     f_ctl_tunable = ca.Function(
-        "controller_tunable", [q, qd, t, th_hat, gains_sym], [tau_g, th_dot_g],
+        "controller_tunable", [q, qd, t, th_hat, gains_sym], predicted(tau_g, th_dot_g),
         ["q", "qd", "t", "theta_hat", "gains"], ["tau", "theta_hat_dot"],
     )
     gains_value = (kp, ax, ar, *[float(Ks[i, i]) for i in range(n)],
@@ -265,32 +297,38 @@ def build(spec: Spec, *, dh_formulation: str | None = None) -> Model:
     zero = ca.SX.zeros(n)
     M_th = ca.jacobian(ca.mtimes(f_reg(q, zero, zero, acc), th), acc)  # M(q) in base parameters
     dth = th - th_hat
-    V = 0.5 * ca.mtimes([s.T, M_th, s]) + PD_q + PR_q
-    V += 0.5 * ca.mtimes([dth.T, ca.diag(1.0 / ca.diag(Ld)), dth])
-    Vdot = -ca.mtimes([s.T, Ks, s]) - kp * ca.sumsqr(v)
+    V_s = 0.5 * ca.mtimes([s_s.T, M_th, s_s]) + PD_v + PR_v
+    V_s += 0.5 * ca.mtimes([dth.T, ca.diag(1.0 / ca.diag(Ld)), dth])
+    Vdot_s = -ca.mtimes([s_s.T, Ks, s_s]) - kp * ca.sumsqr(v_s)
+    V, Vdot = predicted(V_s, Vdot_s)
     f_lyap = ca.Function(
         "lyapunov", [q, qd, t, th_hat, th], [V, Vdot], ["q", "qd", "t", "theta_hat", "theta"],
         ["V", "Vdot"],
     )
-    r_act = ca.if_else(ca.norm_inf(der_q) > 0, 1, 0)
-    x_act = ca.if_else(ca.norm_inf(dex_q) > 0, 1, 0)
+    r_act = ca.if_else(ca.norm_inf(der_v) > 0, 1, 0)
+    x_act = ca.if_else(ca.norm_inf(dex_v) > 0, 1, 0)
     if spatial:
         det_B = ca.det(B_small) if nx <= 3 else ca.SX(float("nan"))
     else:
         det_B = ca.det(B) if n <= 3 else ca.SX(float("nan"))
+    diag_out = [xs, xd_v, xdn_v, w_v, dex_v, der_v, s_s, qd_r_s, V_s, Vdot_s, r_act, x_act, det_B]
+    diag_names = ["x", "x_d", "x_d_nominal", "w", "de_x", "de_r", "s", "qd_r", "V", "Vdot",
+                  "r_active", "x_active", "det_B"]
     f_diag = ca.Function(
-        "diagnostics",
-        [q, qd, t, th_hat, th],
-        [x_q, xd_q, xdn_q, w_q, dex_q, der_q, s, qd_r, V, Vdot, r_act, x_act, det_B],
-        ["q", "qd", "t", "theta_hat", "theta"],
-        ["x", "x_d", "x_d_nominal", "w", "de_x", "de_r", "s", "qd_r", "V", "Vdot",
-         "r_active", "x_active", "det_B"],
+        "diagnostics", [q, qd, t, th_hat, th], predicted(*diag_out),
+        ["q", "qd", "t", "theta_hat", "theta"], diag_names,
+    )
+    # the diagnostics of the measured law (simulation with a sensor model; not generated)
+    f_diag_meas = ca.Function(
+        "diagnostics_measured", [*meas_in[:4], th, *meas_in[4:]], measured(*diag_out),
+        [*meas_names[:4], "theta", *meas_names[4:]], diag_names,
     )
 
     functions = {
         f.name(): f
         for f in (f_ctl, f_diag, f_plant, f_kin, f_pot_r, f_pot_x, f_weight, f_desired,
-                  f_qd_ref, f_qdd_ref, f_reg, f_dyn, f_lyap, f_ctl_tunable)
+                  f_qd_ref, f_qdd_ref, f_reg, f_dyn, f_lyap, f_ctl_tunable, f_ctl_meas,
+                  f_diag_meas)
     }
 
     std = dh_standard_parameters if spatial else standard_parameters

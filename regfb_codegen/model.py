@@ -28,7 +28,17 @@ lyapunov       q[n], qd[n], t[1], theta_hat[p],       V[1], Vdot[1]             
                theta[p]
 controller_    q[n], qd[n], t[1], theta_hat[p],       tau[n], theta_hat_dot[p]  (54), (55) with the
 tunable        gains[3+n+p]                                                     gains as an input
+controller_    q[n], qd[n], t[1], theta_hat[p],       tau[n], theta_hat_dot[p]  (54), (55) on measured
+measured       x_meas[nx], visible[m] (, r_meas[nr])                            task variables
+diagnostics_   q, qd, t, theta_hat, theta, x_meas,    as diagnostics            (not generated)
+measured       visible (, r_meas)
 ============== ===================================== =============================================
+
+``controller_measured`` takes the measured x (and r, when r is not the joint vector) instead of
+the model's prediction from q, and a visibility flag per feature point (1.0 visible, 0.0 not):
+where a feature point is not visible its x-feedback and weight are zero (so its x_d = x_c,
+A = 0, xd_f = 0). ``J_x``, ``J_r`` and the motion of x and r in ``qdd_r`` come from the model.
+With ``x_meas = x(q)``, ``visible = 1`` (and ``r_meas = r(q)``) it equals ``controller``.
 
 ``Vdot`` is the right side of (59): ``-s' K_s s - k_p |alpha_x J_x' de_x + alpha_r J_r' de_r|^2``.
 ``r_active`` / ``x_active`` are 1.0 where the r- / x-feedback term is non-zero, else 0.0.
@@ -51,13 +61,13 @@ __all__ = ["Model", "GENERATED_FUNCTIONS", "OPTIONAL_GENERATED_FUNCTIONS", "gene
 #: The functions written to C and Python by the code generator (required).
 GENERATED_FUNCTIONS: tuple[str, ...] = ("controller", "diagnostics", "plant")
 #: Generated as well when the model has them (every model built by regfb does).
-OPTIONAL_GENERATED_FUNCTIONS: tuple[str, ...] = ("controller_tunable",)
+OPTIONAL_GENERATED_FUNCTIONS: tuple[str, ...] = ("controller_tunable", "controller_measured")
 
 
 def generated_names(functions: Mapping[str, object]) -> tuple[str, ...]:
     """Names of the functions to generate, in output order: the required ones and the optional
     ones present in ``functions``."""
-    order = ("controller", "controller_tunable", "diagnostics", "plant")
+    order = ("controller", "controller_tunable", "controller_measured", "diagnostics", "plant")
     present = set(GENERATED_FUNCTIONS) | {n for n in OPTIONAL_GENERATED_FUNCTIONS if n in functions}
     return tuple(n for n in order if n in present)
 

@@ -49,11 +49,14 @@ def _rot(phi: ca.SX) -> ca.SX:
     return ca.vertcat(ca.horzcat(c, -s), ca.horzcat(s, c))
 
 
-def tip_position(robot: Robot, q: ca.SX, tool: tuple[float, float] = (0.0, 0.0)) -> ca.SX:
-    """Forward kinematics of the tool point (tip of the last link plus ``tool`` in its frame)."""
+def tip_position(robot: Robot, q: ca.SX, tool: tuple[float, ...] = (0.0, 0.0),
+                 link: int | None = None) -> ca.SX:
+    """Forward kinematics of a point of link ``link`` (1-based, default the last): the end of
+    that link plus ``tool`` in its frame (x along the link)."""
     p = ca.SX.zeros(2, 1)
     phi = ca.SX(0)
-    for i, lk in enumerate(robot.links):
+    upto = robot.n if link is None else link
+    for i, lk in enumerate(robot.links[:upto]):
         phi = phi + q[i]
         p = p + lk.length * ca.vertcat(ca.cos(phi), ca.sin(phi))
     if tool != (0.0, 0.0):
@@ -233,7 +236,8 @@ def _skew(v: ca.SX) -> ca.SX:
     return out
 
 
-def _rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
+def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """``Rz(yaw) Ry(pitch) Rx(roll)``."""
     cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
                               math.cos(yaw), math.sin(yaw))
     rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
@@ -246,7 +250,7 @@ def dh_base_transform(robot: Robot) -> np.ndarray:
     """4x4 pose of frame 0 in the world frame from ``robot.base`` (x, y, z, roll, pitch, yaw)."""
     x, y, z, roll, pitch, yaw = robot.base
     T = np.eye(4)
-    T[:3, :3] = _rpy(roll, pitch, yaw)
+    T[:3, :3] = rpy_matrix(roll, pitch, yaw)
     T[:3, 3] = (x, y, z)
     return T
 
@@ -287,9 +291,10 @@ def dh_frames(robot: Robot, q: ca.SX) -> list[ca.SX]:
     return out
 
 
-def dh_tool_position(robot: Robot, q: ca.SX, tool: tuple[float, ...] = (0.0, 0.0, 0.0)) -> ca.SX:
-    """World position of the tool point: ``tool`` [m] in the last DH frame."""
-    Tn = dh_frames(robot, q)[-1]
+def dh_tool_position(robot: Robot, q: ca.SX, tool: tuple[float, ...] = (0.0, 0.0, 0.0),
+                     link: int | None = None) -> ca.SX:
+    """World position of a point: ``tool`` [m] in DH frame ``link`` (default the last, n)."""
+    Tn = dh_frames(robot, q)[robot.n if link is None else link]
     p = Tn[:3, 3]
     if any(v != 0.0 for v in tool):
         p = p + ca.mtimes(Tn[:3, :3], ca.DM(list(tool)))

@@ -21,6 +21,8 @@ __all__ = [
     "Link",
     "DHLink",
     "Robot",
+    "FeaturePoint",
+    "Camera",
     "TaskVariable",
     "JointRegion",
     "SuperellipseRegion",
@@ -36,6 +38,8 @@ __all__ = [
     "Controller",
     "Adaptation",
     "PlantLink",
+    "SensorRegion",
+    "Sensor",
     "Simulation",
     "Codegen",
     "Spec",
@@ -102,16 +106,71 @@ class Robot:
 
 
 @dataclass(frozen=True)
-class TaskVariable:
-    """A task variable, Eqs. (3)-(6): ``joint`` (r = q) or ``cartesian`` (the tool point: in the
-    plane for a planar robot, 3-D for a DH robot).
+class FeaturePoint:
+    """A point fixed to link ``link`` (1-based): ``tool`` [m] in the frame of that link (the
+    link's distal frame: for a planar chain the frame at the end of link ``link``, x along the
+    link; for a DH chain DH frame ``link``)."""
 
-    ``tool`` [m] is the tool offset in the frame of the last link (cartesian only; 2 components
-    for a planar robot, 3 for a DH robot).
+    link: int
+    tool: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A camera model mapping a world point to image coordinates (Eq. 13).
+
+    ``affine`` (a camera looking down on a planar robot, e.g. the PSD camera of Sec. 5.2):
+    ``x = diag(scale) Rot(rotation) [p_x, p_y] + offset``, with ``scale`` in image units per metre
+    (volts or pixels per metre; a negative entry flips an axis), ``rotation`` [rad] the angle of the
+    image axes in the robot plane, ``offset`` in image units.
+
+    ``pinhole``: the point in the camera frame ``p_c = R^T (p - position)``, with
+    ``R = Rz(yaw) Ry(pitch) Rx(roll)`` (``rpy``) the orientation of the camera frame in the world
+    (optical axis = camera z) and ``position`` [m] its origin; image
+    ``x = [f_x p_cx / p_cz + c_x, f_y p_cy / p_cz + c_y]`` with ``focal`` = (f_x, f_y) and
+    ``principal`` = (c_x, c_y) in pixels. A planar robot's points lie in the plane z = 0.
+
+    ``units`` names the image unit (``"V"``, ``"px"``); it is used in reports and plots.
     """
 
-    kind: Literal["joint", "cartesian"]
-    tool: tuple[float, ...] = (0.0, 0.0)
+    model: Literal["affine", "pinhole"]
+    scale: tuple[float, float] = (1.0, 1.0)
+    rotation: float = 0.0
+    offset: tuple[float, float] = (0.0, 0.0)
+    focal: tuple[float, float] = (1.0, 1.0)
+    principal: tuple[float, float] = (0.0, 0.0)
+    position: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    units: str = ""
+
+
+@dataclass(frozen=True)
+class TaskVariable:
+    """A task variable, Eqs. (3)-(6), (13), (16)-(17).
+
+    ``joint``: r = q (Eq. 6). ``cartesian``: the stacked positions of ``points`` (in the plane for
+    a planar robot, 3-D world positions for a DH robot; Eq. 5). ``image``: the stacked images of
+    ``points`` through ``camera`` (2 coordinates per point; Eq. 13). Each point is one feature
+    point of Eqs. (20)-(27) when the variable is x.
+    """
+
+    kind: Literal["joint", "cartesian", "image"]
+    points: tuple[FeaturePoint, ...] = ()
+    camera: Camera | None = None
+
+    @property
+    def tool(self) -> tuple[float, ...]:
+        """Tool offset of the first point (``(0, 0)`` for a joint variable)."""
+        return self.points[0].tool if self.points else (0.0, 0.0)
+
+    @property
+    def units(self) -> str:
+        """Unit of the variable: ``rad`` (joint), ``m`` (cartesian) or the camera's unit."""
+        if self.kind == "joint":
+            return "rad"
+        if self.kind == "cartesian":
+            return "m"
+        return self.camera.units if self.camera is not None else ""
 
 
 @dataclass(frozen=True)
@@ -270,8 +329,41 @@ class PlantLink:
 
 
 @dataclass(frozen=True)
+class SensorRegion:
+    """A superellipse in sensor (image) coordinates: ``sum_k ((x_k - c_k) / a_k)^n - 1``."""
+
+    center: Vec
+    semi_axes: Vec
+    order: int
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """The simulated sensor of a task variable (Sec. 4 of issue 3: measured task variables).
+
+    ``camera``: the true camera (``None``: the model's own camera, or the exact kinematics for a
+    cartesian variable). A feature point is visible where its true image lies in the
+    ``field_of_view`` (``None``: the feature's own external x-region ``f_E <= 0``) and outside
+    every ``occlusions`` region (``None``: the feature's internal x-regions, invisible where
+    ``f_I < 0``); ``visibility: false`` makes every point always visible. ``noise``: standard
+    deviation of white Gaussian noise added to each coordinate (units of the variable),
+    drawn from a generator seeded with ``seed``.
+    """
+
+    camera: Camera | None = None
+    field_of_view: SensorRegion | None = None
+    occlusions: tuple[SensorRegion, ...] | None = None
+    visibility: bool = True
+    noise: float = 0.0
+    seed: int = 0
+
+
+@dataclass(frozen=True)
 class Simulation:
-    """Simulation set-up: true plant, initial state, duration, control rate and tolerances."""
+    """Simulation set-up: true plant, initial state, duration, control rate and tolerances.
+
+    ``sensor_x`` / ``sensor_r``: sensor models of x and r (``None``: the controller uses the
+    model's prediction from q, as without sensors)."""
 
     plant: tuple[PlantLink, ...]
     q0: Vec
@@ -284,6 +376,8 @@ class Simulation:
     backend: Literal["symbolic", "python", "c"] = "c"
     #: upper bounds on simulation metrics, e.g. (("tracking_error_max_last_period", 1e-3),)
     checks: tuple[tuple[str, float], ...] = ()
+    sensor_x: Sensor | None = None
+    sensor_r: Sensor | None = None
 
 
 @dataclass(frozen=True)

@@ -127,7 +127,9 @@ def sample_inputs(
     ``q`` joint angles (see :func:`_sample_q`, or the ``q`` given), ``qd`` in [-2, 2] rad/s,
     ``t`` in [0, 2 periods], ``theta_hat`` and ``theta`` within +-50 % of theta(0) and the true
     plant, ``pi`` within +-10 % of the true plant, ``tau`` in [-2, 2] N m, ``qd_r``/``qdd_r`` in
-    [-2, 2], task-space ``x``/``x_d``/``r`` from the kinematics of sampled ``q``.
+    [-2, 2], task-space ``x``/``x_d``/``r`` from the kinematics of sampled ``q``, measured
+    ``x_meas``/``r_meas`` the same plus Gaussian noise of 0.1 % of their range, ``visible`` 1.0
+    with probability 3/4 per feature point, else 0.0.
     """
     rng = np.random.default_rng(seed)
     f = model.functions[function]
@@ -161,6 +163,12 @@ def sample_inputs(
             v = np.array(des(x_all.T, rng.uniform(0, _period(model), count))[0]).T
         elif name == "r":
             v = r_all
+        elif name in ("x_meas", "r_meas"):  # the prediction plus 0.1 % of the range of noise
+            base = x_all if name == "x_meas" else r_all
+            scale = np.maximum(np.abs(base).max(axis=0), 1e-9)
+            v = base + 1e-3 * scale * rng.standard_normal(base.shape)
+        elif name == "visible":  # each feature point visible with probability 3/4
+            v = (rng.uniform(0, 1, (count, size)) < 0.75).astype(float)
         else:
             v = rng.uniform(-1, 1, (count, size))
         out.append(np.asarray(v, dtype=float).reshape(count, size))

@@ -428,7 +428,8 @@ def test_emitted_text(suites):
     src, hdr = s.source, s.header
     assert (src, hdr) == cemit.emit(s.fns, prefix="p51")  # deterministic
     assert "int32_t p51_core_controller(\n    const p51_real q[2]," in hdr
-    assert "#define P51_CORE_CONTROLLER_SZ_W 242" in hdr  # CasADi's f.sz_w()
+    sz_w = s.functions["controller"].sz_w()  # the work size CasADi allocates
+    assert f"#define P51_CORE_CONTROLLER_SZ_W {sz_w}" in hdr
     assert re.search(r"^  p51_real w_\[P51_CORE_CONTROLLER_SZ_W\];$", src, re.M)
     assert not re.search(
         r"\b(malloc|calloc|realloc|free|static|long)\b", src.split("#endif", 2)[-1]

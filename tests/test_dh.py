@@ -178,12 +178,13 @@ def test_ur5_home_pose() -> None:
 
 
 def test_jx_against_finite_differences() -> None:
+    from regfb_codegen.spec import FeaturePoint as S_FeaturePoint
     from regfb_codegen.spec import TaskVariable
     from regfb_codegen.taskspace import task_dimension, task_map
 
     rng = np.random.default_rng(3)
     rob = random_dh_robot(rng, 6, (4,))
-    tv = TaskVariable(kind="cartesian", tool=(0.02, -0.03, 0.05))
+    tv = TaskVariable(kind="cartesian", points=(S_FeaturePoint(link=6, tool=(0.02, -0.03, 0.05)),))
     assert task_dimension(rob, tv) == 3
     q = ca.SX.sym("q", 6)
     x, J = task_map(rob, tv, q)

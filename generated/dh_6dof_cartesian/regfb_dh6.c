@@ -31,6 +31,18 @@ int32_t regfb_dh6_controller_tunable(
   return regfb_dh6_core_controller_tunable(q, qd, &t, theta_hat, gains, tau, theta_hat_dot);
 }
 
+int32_t regfb_dh6_controller_measured(
+    const regfb_dh6_real q[6],
+    const regfb_dh6_real qd[6],
+    regfb_dh6_real t,
+    const regfb_dh6_real theta_hat[36],
+    const regfb_dh6_real x_meas[3],
+    regfb_dh6_real visible,
+    regfb_dh6_real tau[6],
+    regfb_dh6_real theta_hat_dot[36]) {
+  return regfb_dh6_core_controller_measured(q, qd, &t, theta_hat, x_meas, &visible, tau, theta_hat_dot);
+}
+
 int32_t regfb_dh6_diagnostics(
     const regfb_dh6_real q[6],
     const regfb_dh6_real qd[6],

@@ -102,7 +102,7 @@ extern "C" {
  *   theta_hat_dot[36]  adaptation law (55): d theta_hat / dt
  *
  * Returns 0 (it cannot fail).
- * Work memory: 399 regfb_dh6_real on the stack (in regfb_dh6_core_controller), no heap.
+ * Work memory: 393 regfb_dh6_real on the stack (in regfb_dh6_core_controller), no heap.
  */
 int32_t regfb_dh6_controller(
     const regfb_dh6_real q[6],
@@ -217,7 +217,7 @@ int32_t regfb_dh6_controller(
  *   theta_hat_dot[36]  adaptation law (55): d theta_hat / dt
  *
  * Returns 0 (it cannot fail).
- * Work memory: 400 regfb_dh6_real on the stack (in regfb_dh6_core_controller_tunable), no heap.
+ * Work memory: 394 regfb_dh6_real on the stack (in regfb_dh6_core_controller_tunable), no heap.
  */
 int32_t regfb_dh6_controller_tunable(
     const regfb_dh6_real q[6],
@@ -225,6 +225,79 @@ int32_t regfb_dh6_controller_tunable(
     regfb_dh6_real t,
     const regfb_dh6_real theta_hat[36],
     const regfb_dh6_real gains[45],
+    regfb_dh6_real tau[6],
+    regfb_dh6_real theta_hat_dot[36]);
+
+/* Number of reals (regfb_dh6_real) of each argument of regfb_dh6_controller_measured(). */
+#define REGFB_DH6_CONTROLLER_MEASURED_Q_SIZE 6
+#define REGFB_DH6_CONTROLLER_MEASURED_QD_SIZE 6
+#define REGFB_DH6_CONTROLLER_MEASURED_T_SIZE 1
+#define REGFB_DH6_CONTROLLER_MEASURED_THETA_HAT_SIZE 36
+#define REGFB_DH6_CONTROLLER_MEASURED_X_MEAS_SIZE 3
+#define REGFB_DH6_CONTROLLER_MEASURED_VISIBLE_SIZE 1
+#define REGFB_DH6_CONTROLLER_MEASURED_TAU_SIZE 6
+#define REGFB_DH6_CONTROLLER_MEASURED_THETA_HAT_DOT_SIZE 36
+
+/**
+ * regfb_dh6_controller_measured: Function controller_measured.
+ *
+ * Inputs (read only):
+ *   q[6]               joint angles q [rad]
+ *   qd[6]              joint velocities dq/dt [rad/s]
+ *   t                  time t [s]
+ *   theta_hat[36]      estimated base parameters theta_hat
+ *                        [0] IOyy1 + IOyy2 - 1*IOzz2 + IOyy3 - 1*IOzz3 + 0.0119137225*m4 + 0.2183*m4*cy4 + IOzz4 + 0.0119137225*m5 + 0.0119137225*m6
+ *                        [1] m2 - 5.53633217993*IOzz2 + 6.4994124125*IOzz3
+ *                        [2] m2*cx2 - 2.35294117647*IOzz2
+ *                        [3] m2*cy2
+ *                        [4] m2*cz2 + 2.35294117647*IOxz2 - 2.5493945188*IOxz3
+ *                        [5] IOxx2 - 1*IOyy2 + IOzz2
+ *                        [6] IOxy2
+ *                        [7] IOyz2
+ *                        [8] m3 - 6.4994124125*IOzz3 + m4 + m5 + m6
+ *                        [9] m3*cx3 - 2.5493945188*IOzz3
+ *                        [10] m3*cy3
+ *                        [11] m3*cz3 + 2.5493945188*IOxz3 + 0.10915*m4 + m4*cy4 + 0.10915*m5 + 0.10915*m6
+ *                        [12] IOxx3 - 1*IOyy3 + IOzz3
+ *                        [13] IOxy3
+ *                        [14] IOyz3
+ *                        [15] m4*cx4
+ *                        [16] m4*cz4 + 0.09465*m5 - 1*m5*cy5 + 0.09465*m6
+ *                        [17] IOxx4 - 1*IOzz4 + 0.0089586225*m5 - 0.1893*m5*cy5 + IOzz5 + 0.0089586225*m6
+ *                        [18] IOyy4 + 0.0089586225*m5 - 0.1893*m5*cy5 + IOzz5 + 0.0089586225*m6
+ *                        [19] IOxy4
+ *                        [20] IOxz4
+ *                        [21] IOyz4
+ *                        [22] m5*cx5
+ *                        [23] m5*cz5 + 0.0823*m6 + m6*cz6
+ *                        [24] IOxx5 - 1*IOzz5 + 0.00677329*m6 + 0.1646*m6*cz6 + IOyy6
+ *                        [25] IOyy5 + 0.00677329*m6 + 0.1646*m6*cz6 + IOyy6
+ *                        [26] IOxy5
+ *                        [27] IOxz5
+ *                        [28] IOyz5
+ *                        [29] m6*cx6
+ *                        [30] m6*cy6
+ *                        [31] IOxx6 - 1*IOyy6
+ *                        [32] IOzz6
+ *                        [33] IOxy6
+ *                        [34] IOxz6
+ *                        [35] IOyz6
+ *   x_meas[3]          x_meas
+ *   visible            visible
+ * Outputs (written):
+ *   tau[6]             joint torques tau [N m]
+ *   theta_hat_dot[36]  adaptation law (55): d theta_hat / dt
+ *
+ * Returns 0 (it cannot fail).
+ * Work memory: 392 regfb_dh6_real on the stack (in regfb_dh6_core_controller_measured), no heap.
+ */
+int32_t regfb_dh6_controller_measured(
+    const regfb_dh6_real q[6],
+    const regfb_dh6_real qd[6],
+    regfb_dh6_real t,
+    const regfb_dh6_real theta_hat[36],
+    const regfb_dh6_real x_meas[3],
+    regfb_dh6_real visible,
     regfb_dh6_real tau[6],
     regfb_dh6_real theta_hat_dot[36]);
 

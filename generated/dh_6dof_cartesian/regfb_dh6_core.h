@@ -47,7 +47,7 @@ extern "C" {
 
 #define REGFB_DH6_CORE_CONTROLLER_N_IN 4
 #define REGFB_DH6_CORE_CONTROLLER_N_OUT 2
-#define REGFB_DH6_CORE_CONTROLLER_SZ_W 399
+#define REGFB_DH6_CORE_CONTROLLER_SZ_W 393
 #define REGFB_DH6_CORE_CONTROLLER_Q_SIZE 6
 #define REGFB_DH6_CORE_CONTROLLER_QD_SIZE 6
 #define REGFB_DH6_CORE_CONTROLLER_T_SIZE 1
@@ -78,7 +78,7 @@ int32_t regfb_dh6_core_controller(
 
 #define REGFB_DH6_CORE_CONTROLLER_TUNABLE_N_IN 5
 #define REGFB_DH6_CORE_CONTROLLER_TUNABLE_N_OUT 2
-#define REGFB_DH6_CORE_CONTROLLER_TUNABLE_SZ_W 400
+#define REGFB_DH6_CORE_CONTROLLER_TUNABLE_SZ_W 394
 #define REGFB_DH6_CORE_CONTROLLER_TUNABLE_Q_SIZE 6
 #define REGFB_DH6_CORE_CONTROLLER_TUNABLE_QD_SIZE 6
 #define REGFB_DH6_CORE_CONTROLLER_TUNABLE_T_SIZE 1
@@ -107,6 +107,42 @@ int32_t regfb_dh6_core_controller_tunable(
     const regfb_dh6_real t[1],
     const regfb_dh6_real theta_hat[36],
     const regfb_dh6_real gains[45],
+    regfb_dh6_real tau[6],
+    regfb_dh6_real theta_hat_dot[36]);
+
+#define REGFB_DH6_CORE_CONTROLLER_MEASURED_N_IN 6
+#define REGFB_DH6_CORE_CONTROLLER_MEASURED_N_OUT 2
+#define REGFB_DH6_CORE_CONTROLLER_MEASURED_SZ_W 392
+#define REGFB_DH6_CORE_CONTROLLER_MEASURED_Q_SIZE 6
+#define REGFB_DH6_CORE_CONTROLLER_MEASURED_QD_SIZE 6
+#define REGFB_DH6_CORE_CONTROLLER_MEASURED_T_SIZE 1
+#define REGFB_DH6_CORE_CONTROLLER_MEASURED_THETA_HAT_SIZE 36
+#define REGFB_DH6_CORE_CONTROLLER_MEASURED_X_MEAS_SIZE 3
+#define REGFB_DH6_CORE_CONTROLLER_MEASURED_VISIBLE_SIZE 1
+#define REGFB_DH6_CORE_CONTROLLER_MEASURED_TAU_SIZE 6
+#define REGFB_DH6_CORE_CONTROLLER_MEASURED_THETA_HAT_DOT_SIZE 36
+/*
+ * regfb_dh6_core_controller_measured: Function controller_measured.
+ *
+ * Inputs (read only):
+ *   q[6]  (REGFB_DH6_CORE_CONTROLLER_MEASURED_Q_SIZE)
+ *   qd[6]  (REGFB_DH6_CORE_CONTROLLER_MEASURED_QD_SIZE)
+ *   t[1]  (REGFB_DH6_CORE_CONTROLLER_MEASURED_T_SIZE)
+ *   theta_hat[36]  (REGFB_DH6_CORE_CONTROLLER_MEASURED_THETA_HAT_SIZE)
+ *   x_meas[3]  (REGFB_DH6_CORE_CONTROLLER_MEASURED_X_MEAS_SIZE)
+ *   visible[1]  (REGFB_DH6_CORE_CONTROLLER_MEASURED_VISIBLE_SIZE)
+ * Outputs (written):
+ *   tau[6]  (REGFB_DH6_CORE_CONTROLLER_MEASURED_TAU_SIZE)
+ *   theta_hat_dot[36]  (REGFB_DH6_CORE_CONTROLLER_MEASURED_THETA_HAT_DOT_SIZE)
+ * Returns 0. Stack: REGFB_DH6_CORE_CONTROLLER_MEASURED_SZ_W reals (w_), no heap.
+ */
+int32_t regfb_dh6_core_controller_measured(
+    const regfb_dh6_real q[6],
+    const regfb_dh6_real qd[6],
+    const regfb_dh6_real t[1],
+    const regfb_dh6_real theta_hat[36],
+    const regfb_dh6_real x_meas[3],
+    const regfb_dh6_real visible[1],
     regfb_dh6_real tau[6],
     regfb_dh6_real theta_hat_dot[36]);
 

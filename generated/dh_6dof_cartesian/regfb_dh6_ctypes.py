@@ -28,6 +28,7 @@ __all__ = [
     "load",
     "controller",
     "controller_tunable",
+    "controller_measured",
     "diagnostics",
     "plant",
 ]
@@ -42,6 +43,7 @@ LIBRARY_ENV = "REGFB_DH6_LIBRARY"
 SIGNATURES = {
     "controller": ("regfb_dh6_controller", (("q", 6), ("qd", 6), ("t", 1), ("theta_hat", 36)), (("tau", 6), ("theta_hat_dot", 36))),
     "controller_tunable": ("regfb_dh6_controller_tunable", (("q", 6), ("qd", 6), ("t", 1), ("theta_hat", 36), ("gains", 45)), (("tau", 6), ("theta_hat_dot", 36))),
+    "controller_measured": ("regfb_dh6_controller_measured", (("q", 6), ("qd", 6), ("t", 1), ("theta_hat", 36), ("x_meas", 3), ("visible", 1)), (("tau", 6), ("theta_hat_dot", 36))),
     "diagnostics": ("regfb_dh6_diagnostics", (("q", 6), ("qd", 6), ("t", 1), ("theta_hat", 36), ("theta", 36)), (("x", 3), ("x_d", 3), ("x_d_nominal", 3), ("w", 1), ("de_x", 3), ("de_r", 6), ("s", 6), ("qd_r", 6), ("V", 1), ("Vdot", 1), ("r_active", 1), ("x_active", 1), ("det_B", 1))),
     "plant": ("regfb_dh6_plant", (("q", 6), ("qd", 6), ("tau", 6), ("pi", 60)), (("qdd", 6),)),
 }
@@ -153,6 +155,7 @@ class Library:
             self._cfuns[name] = cfun
         self._controller = self._cfuns["controller"]
         self._controller_tunable = self._cfuns["controller_tunable"]
+        self._controller_measured = self._cfuns["controller_measured"]
         self._diagnostics = self._cfuns["diagnostics"]
         self._plant = self._cfuns["plant"]
 
@@ -348,6 +351,83 @@ class Library:
         )
         if status_:
             raise RuntimeError(f"regfb_dh6_controller_tunable returned status {status_}")
+        return (tau_[:], theta_hat_dot_[:])
+
+    def controller_measured(self, q, qd, t, theta_hat, x_meas, visible):
+        """Function controller_measured.
+
+        Parameters
+        ----------
+        q : sequence of 6 float
+            joint angles q [rad].
+        qd : sequence of 6 float
+            joint velocities dq/dt [rad/s].
+        t : float
+            time t [s].
+        theta_hat : sequence of 36 float
+            estimated base parameters theta_hat.
+            [0] IOyy1 + IOyy2 - 1*IOzz2 + IOyy3 - 1*IOzz3 + 0.0119137225*m4 + 0.2183*m4*cy4 + IOzz4 + 0.0119137225*m5 + 0.0119137225*m6
+            [1] m2 - 5.53633217993*IOzz2 + 6.4994124125*IOzz3
+            [2] m2*cx2 - 2.35294117647*IOzz2
+            [3] m2*cy2
+            [4] m2*cz2 + 2.35294117647*IOxz2 - 2.5493945188*IOxz3
+            [5] IOxx2 - 1*IOyy2 + IOzz2
+            [6] IOxy2
+            [7] IOyz2
+            [8] m3 - 6.4994124125*IOzz3 + m4 + m5 + m6
+            [9] m3*cx3 - 2.5493945188*IOzz3
+            [10] m3*cy3
+            [11] m3*cz3 + 2.5493945188*IOxz3 + 0.10915*m4 + m4*cy4 + 0.10915*m5 + 0.10915*m6
+            [12] IOxx3 - 1*IOyy3 + IOzz3
+            [13] IOxy3
+            [14] IOyz3
+            [15] m4*cx4
+            [16] m4*cz4 + 0.09465*m5 - 1*m5*cy5 + 0.09465*m6
+            [17] IOxx4 - 1*IOzz4 + 0.0089586225*m5 - 0.1893*m5*cy5 + IOzz5 + 0.0089586225*m6
+            [18] IOyy4 + 0.0089586225*m5 - 0.1893*m5*cy5 + IOzz5 + 0.0089586225*m6
+            [19] IOxy4
+            [20] IOxz4
+            [21] IOyz4
+            [22] m5*cx5
+            [23] m5*cz5 + 0.0823*m6 + m6*cz6
+            [24] IOxx5 - 1*IOzz5 + 0.00677329*m6 + 0.1646*m6*cz6 + IOyy6
+            [25] IOyy5 + 0.00677329*m6 + 0.1646*m6*cz6 + IOyy6
+            [26] IOxy5
+            [27] IOxz5
+            [28] IOyz5
+            [29] m6*cx6
+            [30] m6*cy6
+            [31] IOxx6 - 1*IOyy6
+            [32] IOzz6
+            [33] IOxy6
+            [34] IOxz6
+            [35] IOyz6
+        x_meas : sequence of 3 float
+            x_meas.
+        visible : float
+            visible.
+
+        Returns
+        -------
+        tau : list of 6 float
+            joint torques tau [N m].
+        theta_hat_dot : list of 36 float
+            adaptation law (55): d theta_hat / dt.
+        """
+        tau_ = _A6()
+        theta_hat_dot_ = _A36()
+        status_ = self._controller_measured(
+            _array(q, _A6, "controller_measured: q"),
+            _array(qd, _A6, "controller_measured: qd"),
+            t,
+            _array(theta_hat, _A36, "controller_measured: theta_hat"),
+            _array(x_meas, _A3, "controller_measured: x_meas"),
+            visible,
+            tau_,
+            theta_hat_dot_,
+        )
+        if status_:
+            raise RuntimeError(f"regfb_dh6_controller_measured returned status {status_}")
         return (tau_[:], theta_hat_dot_[:])
 
     def diagnostics(self, q, qd, t, theta_hat, theta):
@@ -776,6 +856,70 @@ def controller_tunable(q, qd, t, theta_hat, gains):
         adaptation law (55): d theta_hat / dt.
     """
     return _library().controller_tunable(q, qd, t, theta_hat, gains)
+
+
+def controller_measured(q, qd, t, theta_hat, x_meas, visible):
+    """Function controller_measured.
+
+    Parameters
+    ----------
+    q : sequence of 6 float
+        joint angles q [rad].
+    qd : sequence of 6 float
+        joint velocities dq/dt [rad/s].
+    t : float
+        time t [s].
+    theta_hat : sequence of 36 float
+        estimated base parameters theta_hat.
+        [0] IOyy1 + IOyy2 - 1*IOzz2 + IOyy3 - 1*IOzz3 + 0.0119137225*m4 + 0.2183*m4*cy4 + IOzz4 + 0.0119137225*m5 + 0.0119137225*m6
+        [1] m2 - 5.53633217993*IOzz2 + 6.4994124125*IOzz3
+        [2] m2*cx2 - 2.35294117647*IOzz2
+        [3] m2*cy2
+        [4] m2*cz2 + 2.35294117647*IOxz2 - 2.5493945188*IOxz3
+        [5] IOxx2 - 1*IOyy2 + IOzz2
+        [6] IOxy2
+        [7] IOyz2
+        [8] m3 - 6.4994124125*IOzz3 + m4 + m5 + m6
+        [9] m3*cx3 - 2.5493945188*IOzz3
+        [10] m3*cy3
+        [11] m3*cz3 + 2.5493945188*IOxz3 + 0.10915*m4 + m4*cy4 + 0.10915*m5 + 0.10915*m6
+        [12] IOxx3 - 1*IOyy3 + IOzz3
+        [13] IOxy3
+        [14] IOyz3
+        [15] m4*cx4
+        [16] m4*cz4 + 0.09465*m5 - 1*m5*cy5 + 0.09465*m6
+        [17] IOxx4 - 1*IOzz4 + 0.0089586225*m5 - 0.1893*m5*cy5 + IOzz5 + 0.0089586225*m6
+        [18] IOyy4 + 0.0089586225*m5 - 0.1893*m5*cy5 + IOzz5 + 0.0089586225*m6
+        [19] IOxy4
+        [20] IOxz4
+        [21] IOyz4
+        [22] m5*cx5
+        [23] m5*cz5 + 0.0823*m6 + m6*cz6
+        [24] IOxx5 - 1*IOzz5 + 0.00677329*m6 + 0.1646*m6*cz6 + IOyy6
+        [25] IOyy5 + 0.00677329*m6 + 0.1646*m6*cz6 + IOyy6
+        [26] IOxy5
+        [27] IOxz5
+        [28] IOyz5
+        [29] m6*cx6
+        [30] m6*cy6
+        [31] IOxx6 - 1*IOyy6
+        [32] IOzz6
+        [33] IOxy6
+        [34] IOxz6
+        [35] IOyz6
+    x_meas : sequence of 3 float
+        x_meas.
+    visible : float
+        visible.
+
+    Returns
+    -------
+    tau : list of 6 float
+        joint torques tau [N m].
+    theta_hat_dot : list of 36 float
+        adaptation law (55): d theta_hat / dt.
+    """
+    return _library().controller_measured(q, qd, t, theta_hat, x_meas, visible)
 
 
 def diagnostics(q, qd, t, theta_hat, theta):

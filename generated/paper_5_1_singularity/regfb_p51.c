@@ -31,6 +31,18 @@ int32_t regfb_p51_controller_tunable(
   return regfb_p51_core_controller_tunable(q, qd, &t, theta_hat, gains, tau, theta_hat_dot);
 }
 
+int32_t regfb_p51_controller_measured(
+    const regfb_p51_real q[2],
+    const regfb_p51_real qd[2],
+    regfb_p51_real t,
+    const regfb_p51_real theta_hat[4],
+    const regfb_p51_real x_meas[2],
+    regfb_p51_real visible,
+    regfb_p51_real tau[2],
+    regfb_p51_real theta_hat_dot[4]) {
+  return regfb_p51_core_controller_measured(q, qd, &t, theta_hat, x_meas, &visible, tau, theta_hat_dot);
+}
+
 int32_t regfb_p51_diagnostics(
     const regfb_p51_real q[2],
     const regfb_p51_real qd[2],

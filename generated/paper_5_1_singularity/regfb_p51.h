@@ -70,7 +70,7 @@ extern "C" {
  *   theta_hat_dot[4]  adaptation law (55): d theta_hat / dt
  *
  * Returns 0 (it cannot fail).
- * Work memory: 242 regfb_p51_real on the stack (in regfb_p51_core_controller), no heap.
+ * Work memory: 198 regfb_p51_real on the stack (in regfb_p51_core_controller), no heap.
  */
 int32_t regfb_p51_controller(
     const regfb_p51_real q[2],
@@ -117,7 +117,7 @@ int32_t regfb_p51_controller(
  *   theta_hat_dot[4]  adaptation law (55): d theta_hat / dt
  *
  * Returns 0 (it cannot fail).
- * Work memory: 243 regfb_p51_real on the stack (in regfb_p51_core_controller_tunable), no heap.
+ * Work memory: 198 regfb_p51_real on the stack (in regfb_p51_core_controller_tunable), no heap.
  */
 int32_t regfb_p51_controller_tunable(
     const regfb_p51_real q[2],
@@ -125,6 +125,47 @@ int32_t regfb_p51_controller_tunable(
     regfb_p51_real t,
     const regfb_p51_real theta_hat[4],
     const regfb_p51_real gains[9],
+    regfb_p51_real tau[2],
+    regfb_p51_real theta_hat_dot[4]);
+
+/* Number of reals (regfb_p51_real) of each argument of regfb_p51_controller_measured(). */
+#define REGFB_P51_CONTROLLER_MEASURED_Q_SIZE 2
+#define REGFB_P51_CONTROLLER_MEASURED_QD_SIZE 2
+#define REGFB_P51_CONTROLLER_MEASURED_T_SIZE 1
+#define REGFB_P51_CONTROLLER_MEASURED_THETA_HAT_SIZE 4
+#define REGFB_P51_CONTROLLER_MEASURED_X_MEAS_SIZE 2
+#define REGFB_P51_CONTROLLER_MEASURED_VISIBLE_SIZE 1
+#define REGFB_P51_CONTROLLER_MEASURED_TAU_SIZE 2
+#define REGFB_P51_CONTROLLER_MEASURED_THETA_HAT_DOT_SIZE 4
+
+/**
+ * regfb_p51_controller_measured: Function controller_measured.
+ *
+ * Inputs (read only):
+ *   q[2]              joint angles q [rad]
+ *   qd[2]             joint velocities dq/dt [rad/s]
+ *   t                 time t [s]
+ *   theta_hat[4]      estimated base parameters theta_hat
+ *                       [0] IO1 + 0.13024881*m2
+ *                       [1] m2*cx2
+ *                       [2] m2*cy2
+ *                       [3] IO2
+ *   x_meas[2]         x_meas
+ *   visible           visible
+ * Outputs (written):
+ *   tau[2]            joint torques tau [N m]
+ *   theta_hat_dot[4]  adaptation law (55): d theta_hat / dt
+ *
+ * Returns 0 (it cannot fail).
+ * Work memory: 199 regfb_p51_real on the stack (in regfb_p51_core_controller_measured), no heap.
+ */
+int32_t regfb_p51_controller_measured(
+    const regfb_p51_real q[2],
+    const regfb_p51_real qd[2],
+    regfb_p51_real t,
+    const regfb_p51_real theta_hat[4],
+    const regfb_p51_real x_meas[2],
+    regfb_p51_real visible,
     regfb_p51_real tau[2],
     regfb_p51_real theta_hat_dot[4]);
 
@@ -182,7 +223,7 @@ int32_t regfb_p51_controller_tunable(
  *   det_B[1]        det(I_n - J_x^+ A J_x), the matrix inverted in (53)
  *
  * Returns 0 (it cannot fail).
- * Work memory: 67 regfb_p51_real on the stack (in regfb_p51_core_diagnostics), no heap.
+ * Work memory: 66 regfb_p51_real on the stack (in regfb_p51_core_diagnostics), no heap.
  */
 int32_t regfb_p51_diagnostics(
     const regfb_p51_real q[2],

@@ -28,6 +28,7 @@ __all__ = [
     "load",
     "controller",
     "controller_tunable",
+    "controller_measured",
     "diagnostics",
     "plant",
 ]
@@ -42,6 +43,7 @@ LIBRARY_ENV = "REGFB_P51_LIBRARY"
 SIGNATURES = {
     "controller": ("regfb_p51_controller", (("q", 2), ("qd", 2), ("t", 1), ("theta_hat", 4)), (("tau", 2), ("theta_hat_dot", 4))),
     "controller_tunable": ("regfb_p51_controller_tunable", (("q", 2), ("qd", 2), ("t", 1), ("theta_hat", 4), ("gains", 9)), (("tau", 2), ("theta_hat_dot", 4))),
+    "controller_measured": ("regfb_p51_controller_measured", (("q", 2), ("qd", 2), ("t", 1), ("theta_hat", 4), ("x_meas", 2), ("visible", 1)), (("tau", 2), ("theta_hat_dot", 4))),
     "diagnostics": ("regfb_p51_diagnostics", (("q", 2), ("qd", 2), ("t", 1), ("theta_hat", 4), ("theta", 4)), (("x", 2), ("x_d", 2), ("x_d_nominal", 2), ("w", 1), ("de_x", 2), ("de_r", 2), ("s", 2), ("qd_r", 2), ("V", 1), ("Vdot", 1), ("r_active", 1), ("x_active", 1), ("det_B", 1))),
     "plant": ("regfb_p51_plant", (("q", 2), ("qd", 2), ("tau", 2), ("pi", 8)), (("qdd", 2),)),
 }
@@ -152,6 +154,7 @@ class Library:
             self._cfuns[name] = cfun
         self._controller = self._cfuns["controller"]
         self._controller_tunable = self._cfuns["controller_tunable"]
+        self._controller_measured = self._cfuns["controller_measured"]
         self._diagnostics = self._cfuns["diagnostics"]
         self._plant = self._cfuns["plant"]
 
@@ -247,6 +250,51 @@ class Library:
         )
         if status_:
             raise RuntimeError(f"regfb_p51_controller_tunable returned status {status_}")
+        return (tau_[:], theta_hat_dot_[:])
+
+    def controller_measured(self, q, qd, t, theta_hat, x_meas, visible):
+        """Function controller_measured.
+
+        Parameters
+        ----------
+        q : sequence of 2 float
+            joint angles q [rad].
+        qd : sequence of 2 float
+            joint velocities dq/dt [rad/s].
+        t : float
+            time t [s].
+        theta_hat : sequence of 4 float
+            estimated base parameters theta_hat.
+            [0] IO1 + 0.13024881*m2
+            [1] m2*cx2
+            [2] m2*cy2
+            [3] IO2
+        x_meas : sequence of 2 float
+            x_meas.
+        visible : float
+            visible.
+
+        Returns
+        -------
+        tau : list of 2 float
+            joint torques tau [N m].
+        theta_hat_dot : list of 4 float
+            adaptation law (55): d theta_hat / dt.
+        """
+        tau_ = _A2()
+        theta_hat_dot_ = _A4()
+        status_ = self._controller_measured(
+            _array(q, _A2, "controller_measured: q"),
+            _array(qd, _A2, "controller_measured: qd"),
+            t,
+            _array(theta_hat, _A4, "controller_measured: theta_hat"),
+            _array(x_meas, _A2, "controller_measured: x_meas"),
+            visible,
+            tau_,
+            theta_hat_dot_,
+        )
+        if status_:
+            raise RuntimeError(f"regfb_p51_controller_measured returned status {status_}")
         return (tau_[:], theta_hat_dot_[:])
 
     def diagnostics(self, q, qd, t, theta_hat, theta):
@@ -459,6 +507,38 @@ def controller_tunable(q, qd, t, theta_hat, gains):
         adaptation law (55): d theta_hat / dt.
     """
     return _library().controller_tunable(q, qd, t, theta_hat, gains)
+
+
+def controller_measured(q, qd, t, theta_hat, x_meas, visible):
+    """Function controller_measured.
+
+    Parameters
+    ----------
+    q : sequence of 2 float
+        joint angles q [rad].
+    qd : sequence of 2 float
+        joint velocities dq/dt [rad/s].
+    t : float
+        time t [s].
+    theta_hat : sequence of 4 float
+        estimated base parameters theta_hat.
+        [0] IO1 + 0.13024881*m2
+        [1] m2*cx2
+        [2] m2*cy2
+        [3] IO2
+    x_meas : sequence of 2 float
+        x_meas.
+    visible : float
+        visible.
+
+    Returns
+    -------
+    tau : list of 2 float
+        joint torques tau [N m].
+    theta_hat_dot : list of 4 float
+        adaptation law (55): d theta_hat / dt.
+    """
+    return _library().controller_measured(q, qd, t, theta_hat, x_meas, visible)
 
 
 def diagnostics(q, qd, t, theta_hat, theta):

@@ -20,7 +20,7 @@ center_not_list.yaml:
 desired_two_features.yaml:
   key: regions.desired.external
   line: 36
-  message: exactly one feature point
+  message: exactly one per feature point
 duplicate_key.yaml:
   key: controller.k_p
   line: 63

@@ -166,6 +166,59 @@ static int32_t regfb_dh6_check_controller_tunable(void)
     return failures;
 }
 
+/* controller_measured: 344 vectors (random, singular, region-boundary states) */
+static int32_t regfb_dh6_check_controller_measured(void)
+{
+    int32_t k;
+    int32_t i;
+    int32_t failures = 0;
+    double worst_tau = 0.0;
+    double worst_theta_hat_dot = 0.0;
+    for (k = 0; k < REGFB_DH6_VEC_CONTROLLER_MEASURED_COUNT; ++k) {
+        regfb_dh6_real in_q[6];
+        regfb_dh6_real in_qd[6];
+        regfb_dh6_real in_t[1];
+        regfb_dh6_real in_theta_hat[36];
+        regfb_dh6_real in_x_meas[3];
+        regfb_dh6_real in_visible[1];
+        regfb_dh6_real out_tau[6];
+        regfb_dh6_real out_theta_hat_dot[36];
+#ifdef REGFB_DH6_SINGLE_PRECISION
+        if (regfb_dh6_vec_controller_measured_exact_only[k]) {
+            continue; /* a discontinuity: rounding the inputs to float may cross it */
+        }
+#endif
+        for (i = 0; i < 6; ++i) {
+            in_q[i] = (regfb_dh6_real)regfb_dh6_vec_controller_measured_in_q[k][i];
+        }
+        for (i = 0; i < 6; ++i) {
+            in_qd[i] = (regfb_dh6_real)regfb_dh6_vec_controller_measured_in_qd[k][i];
+        }
+        for (i = 0; i < 1; ++i) {
+            in_t[i] = (regfb_dh6_real)regfb_dh6_vec_controller_measured_in_t[k][i];
+        }
+        for (i = 0; i < 36; ++i) {
+            in_theta_hat[i] = (regfb_dh6_real)regfb_dh6_vec_controller_measured_in_theta_hat[k][i];
+        }
+        for (i = 0; i < 3; ++i) {
+            in_x_meas[i] = (regfb_dh6_real)regfb_dh6_vec_controller_measured_in_x_meas[k][i];
+        }
+        for (i = 0; i < 1; ++i) {
+            in_visible[i] = (regfb_dh6_real)regfb_dh6_vec_controller_measured_in_visible[k][i];
+        }
+        (void)regfb_dh6_controller_measured(in_q, in_qd, in_t[0], in_theta_hat, in_x_meas, in_visible[0], out_tau, out_theta_hat_dot);
+        for (i = 0; i < 6; ++i) {
+            regfb_dh6_test_track(&worst_tau, (double)out_tau[i], regfb_dh6_vec_controller_measured_out_tau[k][i], regfb_dh6_vec_controller_measured_scale_tau);
+        }
+        for (i = 0; i < 36; ++i) {
+            regfb_dh6_test_track(&worst_theta_hat_dot, (double)out_theta_hat_dot[i], regfb_dh6_vec_controller_measured_out_theta_hat_dot[k][i], regfb_dh6_vec_controller_measured_scale_theta_hat_dot);
+        }
+    }
+    failures += regfb_dh6_test_report("controller_measured.tau", worst_tau);
+    failures += regfb_dh6_test_report("controller_measured.theta_hat_dot", worst_theta_hat_dot);
+    return failures;
+}
+
 /* diagnostics: 344 vectors (random, singular, region-boundary states) */
 static int32_t regfb_dh6_check_diagnostics(void)
 {
@@ -370,6 +423,7 @@ static int32_t regfb_dh6_check_all(void)
     int32_t failures = 0;
     failures += regfb_dh6_check_controller();
     failures += regfb_dh6_check_controller_tunable();
+    failures += regfb_dh6_check_controller_measured();
     failures += regfb_dh6_check_diagnostics();
     failures += regfb_dh6_check_plant();
     failures += regfb_dh6_check_step();

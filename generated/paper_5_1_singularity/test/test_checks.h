@@ -166,6 +166,59 @@ static int32_t regfb_p51_check_controller_tunable(void)
     return failures;
 }
 
+/* controller_measured: 264 vectors (random, singular, region-boundary states) */
+static int32_t regfb_p51_check_controller_measured(void)
+{
+    int32_t k;
+    int32_t i;
+    int32_t failures = 0;
+    double worst_tau = 0.0;
+    double worst_theta_hat_dot = 0.0;
+    for (k = 0; k < REGFB_P51_VEC_CONTROLLER_MEASURED_COUNT; ++k) {
+        regfb_p51_real in_q[2];
+        regfb_p51_real in_qd[2];
+        regfb_p51_real in_t[1];
+        regfb_p51_real in_theta_hat[4];
+        regfb_p51_real in_x_meas[2];
+        regfb_p51_real in_visible[1];
+        regfb_p51_real out_tau[2];
+        regfb_p51_real out_theta_hat_dot[4];
+#ifdef REGFB_P51_SINGLE_PRECISION
+        if (regfb_p51_vec_controller_measured_exact_only[k]) {
+            continue; /* a discontinuity: rounding the inputs to float may cross it */
+        }
+#endif
+        for (i = 0; i < 2; ++i) {
+            in_q[i] = (regfb_p51_real)regfb_p51_vec_controller_measured_in_q[k][i];
+        }
+        for (i = 0; i < 2; ++i) {
+            in_qd[i] = (regfb_p51_real)regfb_p51_vec_controller_measured_in_qd[k][i];
+        }
+        for (i = 0; i < 1; ++i) {
+            in_t[i] = (regfb_p51_real)regfb_p51_vec_controller_measured_in_t[k][i];
+        }
+        for (i = 0; i < 4; ++i) {
+            in_theta_hat[i] = (regfb_p51_real)regfb_p51_vec_controller_measured_in_theta_hat[k][i];
+        }
+        for (i = 0; i < 2; ++i) {
+            in_x_meas[i] = (regfb_p51_real)regfb_p51_vec_controller_measured_in_x_meas[k][i];
+        }
+        for (i = 0; i < 1; ++i) {
+            in_visible[i] = (regfb_p51_real)regfb_p51_vec_controller_measured_in_visible[k][i];
+        }
+        (void)regfb_p51_controller_measured(in_q, in_qd, in_t[0], in_theta_hat, in_x_meas, in_visible[0], out_tau, out_theta_hat_dot);
+        for (i = 0; i < 2; ++i) {
+            regfb_p51_test_track(&worst_tau, (double)out_tau[i], regfb_p51_vec_controller_measured_out_tau[k][i], regfb_p51_vec_controller_measured_scale_tau);
+        }
+        for (i = 0; i < 4; ++i) {
+            regfb_p51_test_track(&worst_theta_hat_dot, (double)out_theta_hat_dot[i], regfb_p51_vec_controller_measured_out_theta_hat_dot[k][i], regfb_p51_vec_controller_measured_scale_theta_hat_dot);
+        }
+    }
+    failures += regfb_p51_test_report("controller_measured.tau", worst_tau);
+    failures += regfb_p51_test_report("controller_measured.theta_hat_dot", worst_theta_hat_dot);
+    return failures;
+}
+
 /* diagnostics: 264 vectors (random, singular, region-boundary states) */
 static int32_t regfb_p51_check_diagnostics(void)
 {
@@ -370,6 +423,7 @@ static int32_t regfb_p51_check_all(void)
     int32_t failures = 0;
     failures += regfb_p51_check_controller();
     failures += regfb_p51_check_controller_tunable();
+    failures += regfb_p51_check_controller_measured();
     failures += regfb_p51_check_diagnostics();
     failures += regfb_p51_check_plant();
     failures += regfb_p51_check_step();
