@@ -24,6 +24,16 @@ Two modes
     0.25 ms step on a smooth ODE; checked against ``solve_ivp`` at ``rtol = 1e-12`` in the tests).
     ``steps`` counts controller calls (one per sample, the last sample included).
 
+Sensors
+-------
+With ``simulation.sensors`` in the spec (:mod:`regfb_codegen.sensors`), the controller under test
+is the measured form ``controller_measured``: at every call it gets the true camera's image of
+each visible feature point (plus noise), ``visible = 0`` and zeros for the others, and the
+measured r when r is not the joint vector. The diagnostics are then those of the measured law
+(``diagnostics_measured``) with ``x`` the true, noise-free sensor reading; ``x_meas``,
+``visible`` (and ``r_meas``) are added. In continuous mode the noise is off (white noise has no
+meaning inside an adaptive-step solve).
+
 In both modes the diagnostics (``x``, ``x_d``, ``V``, ``Vdot``, ``r_active`` ...) are evaluated after
 the run, vectorised with ``model.functions["diagnostics"].map(N)``, with ``theta =
 model.theta_true`` (so ``V`` contains the true parameter error, Eq. 58).
@@ -112,9 +122,14 @@ class _SymbolicBackend:
     def __init__(self, model: Any) -> None:
         self.model = model
         self._ctrl = _Fast(model.functions["controller"])
+        self._meas = _Fast(model.functions["controller_measured"])
 
     def controller(self, q, qd, t, theta_hat):
         tau, thd = self._ctrl(q, qd, t, theta_hat)
+        return tau.copy(), thd.copy()
+
+    def controller_measured(self, *args):
+        tau, thd = self._meas(*args)
         return tau.copy(), thd.copy()
 
 
@@ -474,9 +489,42 @@ def compute_metrics(t: np.ndarray, tau: np.ndarray, diagnostics: Mapping[str, np
     out["torque_max"] = float(np.max(np.abs(tau)))
     if "det_B" in diagnostics:
         out["det_B_min"] = float(np.min(np.asarray(diagnostics["det_B"], dtype=float)))
+    if "x_active" in diagnostics:
+        x_on = np.flatnonzero(np.asarray(diagnostics["x_active"], dtype=float).reshape(-1) > 0.5)
+        out["time_x_first_active"] = float(t[x_on[0]]) if x_on.size else None
+    if "visible" in diagnostics:
+        out.update(_visibility_metrics(t, diagnostics))
     out["x_start"] = [float(v) for v in x[0]]
     out["x_end"] = [float(v) for v in x[-1]]
     return out
+
+
+def _visibility_metrics(t: np.ndarray, diag: Mapping[str, np.ndarray]) -> dict[str, Any]:
+    """``x_used_while_invisible``: samples at which a feature point the sensor could not see
+    still had x-feedback (a non-zero block of de_x) or weight (must be 0);
+    ``time_first_visible`` (every point visible), ``time_invisible`` (total time with some point
+    not visible), ``time_all_visible_from`` (from then on always visible; ``None`` if not
+    visible at the end)."""
+    vis = _as2d(diag["visible"]) > 0.5
+    w = _as2d(diag["w"])
+    de = _as2d(diag["de_x"])
+    m = vis.shape[1]
+    d = de.shape[1] // m
+    used = np.zeros(t.size, dtype=bool)
+    for i in range(m):
+        fb = np.any(de[:, i * d:(i + 1) * d] != 0, axis=1) | (w[:, i] != 0)
+        used |= ~vis[:, i] & fb
+    allv = np.all(vis, axis=1)
+    dt = np.diff(t, append=t[-1] + (t[1] - t[0] if t.size > 1 else 0.0))
+    first = np.flatnonzero(allv)
+    off = np.flatnonzero(~allv)
+    return {
+        "x_used_while_invisible": int(np.count_nonzero(used)),
+        "time_first_visible": float(t[first[0]]) if first.size else None,
+        "time_invisible": float(np.sum(dt[~allv])),
+        "time_all_visible_from": (float(t[0]) if not off.size else
+                                  (float(t[off[-1] + 1]) if off[-1] + 1 < t.size else None)),
+    }
 
 
 def _as2d(a: Any) -> np.ndarray:
@@ -568,16 +616,21 @@ def simulate(model: Any, *, backend: Any = None, mode: str | None = None,
     K = int(round(duration * rate))
     tgrid = np.arange(K + 1) / rate
 
+    from .sensors import sensor_model
+
+    sensor = sensor_model(model)
+    if sensor is not None and mode == "continuous":
+        sensor.noise_x = sensor.noise_r = 0.0
     wall0 = time.perf_counter()
     if mode == "sampled":
-        run = _run_sampled(model, obj, kind, tgrid, q0, qd0, th0, 1.0 / rate, substeps)
+        run = _run_sampled(model, obj, kind, tgrid, q0, qd0, th0, 1.0 / rate, substeps, sensor)
     else:
         run = _run_continuous(model, obj, kind, tgrid, q0, qd0, th0, method, rtol, atol,
-                              int(max_steps))
+                              int(max_steps), sensor)
     wall = time.perf_counter() - wall0
-    tt, q, qd, th, tau, thd, steps, ok, msg = run
+    tt, q, qd, th, tau, thd, steps, ok, msg, meas = run
 
-    diag = _diagnostics(model, tt, q, qd, th)
+    diag = _diagnostics(model, tt, q, qd, th, meas, sensor)
     period = float(model.spec.features[0].trajectory.period)
     metrics = compute_metrics(tt, tau, diag, period=period)
     metrics.update(backend=kind, mode=mode, steps=int(steps), duration=float(tt[-1] if tt.size
@@ -593,8 +646,26 @@ def simulate(model: Any, *, backend: Any = None, mode: str | None = None,
                             spec_name=str(getattr(model.spec, "name", "")))
 
 
-def _controller_call(obj: Any, kind: str, model: Any) -> Callable:
-    """``f(q, qd, t, theta_hat) -> (tau, thd)`` with as little overhead as the backend allows."""
+def _controller_call(obj: Any, kind: str, model: Any, sensor: Any = None) -> Callable:
+    """``f(q, qd, t, theta_hat) -> (tau, thd)`` with as little overhead as the backend allows.
+
+    With a sensor model: ``f(q, qd, t, theta_hat, meas)`` calls ``controller_measured`` with
+    ``meas = (x_meas, visible, r_meas)``."""
+    if sensor is not None:
+        if isinstance(obj, _SymbolicBackend):
+            fm = obj._meas
+        else:
+            def fm(*args):
+                return obj.controller_measured(*args)
+
+        def call_m(q, qd, t, th, meas):
+            x, vis, r = meas
+            args = (q, qd, t, th, x, vis) if r is None else (q, qd, t, th, x, vis, r)
+            tau, thd = fm(*args)
+            return (np.asarray(tau, dtype=float).reshape(-1),
+                    np.asarray(thd, dtype=float).reshape(-1))
+
+        return call_m
     if isinstance(obj, _SymbolicBackend):
         return obj._ctrl  # returns views: callers copy
 
@@ -605,9 +676,12 @@ def _controller_call(obj: Any, kind: str, model: Any) -> Callable:
     return call
 
 
-def _run_sampled(model, obj, kind, tgrid, q0, qd0, th0, T, substeps):
+
+
+def _run_sampled(model, obj, kind, tgrid, q0, qd0, th0, T, substeps, sensor=None):
     """Zero-order-hold loop (see the module docstring)."""
-    ctrl = _controller_call(obj, kind, model)
+    ctrl = _controller_call(obj, kind, model, sensor)
+    meas_log: list[tuple] = []
     step = _Fast(rk4_plant_step(model, T, substeps))
     N = tgrid.size
     n, p = q0.size, th0.size
@@ -617,7 +691,12 @@ def _run_sampled(model, obj, kind, tgrid, q0, qd0, th0, T, substeps):
     ok, msg, last, calls = True, "ok", N, 0
     for k in range(N):
         Q[k], QD[k], TH[k] = q, qd, th
-        tau, thd = ctrl(q, qd, tgrid[k], th)
+        if sensor is None:
+            tau, thd = ctrl(q, qd, tgrid[k], th)
+        else:
+            meas = sensor.measure(q)
+            meas_log.append(meas)
+            tau, thd = ctrl(q, qd, tgrid[k], th, meas)
         calls += 1
         TAU[k], THD[k] = tau, thd
         if not (np.all(np.isfinite(TAU[k])) and np.all(np.isfinite(THD[k]))):
@@ -627,14 +706,34 @@ def _run_sampled(model, obj, kind, tgrid, q0, qd0, th0, T, substeps):
             qn, qdn = step(q, qd, TAU[k])
             q, qd = qn.copy(), qdn.copy()
             th = th + T * THD[k]
-    return (tgrid[:last], Q[:last], QD[:last], TH[:last], TAU[:last], THD[:last], calls, ok, msg)
+    return (tgrid[:last], Q[:last], QD[:last], TH[:last], TAU[:last], THD[:last], calls, ok, msg,
+            _stack_meas(meas_log[:last]) if sensor is not None else None)
 
 
-def _run_continuous(model, obj, kind, tgrid, q0, qd0, th0, method, rtol, atol, max_steps):
+def _stack_meas(log: list[tuple]) -> dict[str, np.ndarray]:
+    out = {"x_meas": np.array([m[0] for m in log]), "visible": np.array([m[1] for m in log])}
+    if log and log[0][2] is not None:
+        out["r_meas"] = np.array([m[2] for m in log])
+    return out
+
+
+def _run_continuous(model, obj, kind, tgrid, q0, qd0, th0, method, rtol, atol, max_steps,
+                    sensor=None):
     """Adaptive-step solve of the closed loop, read on ``tgrid`` (see the module docstring)."""
     n = q0.size
     calls = [0]
-    if isinstance(obj, _SymbolicBackend):
+    if sensor is not None:
+        ctrl_m = _controller_call(obj, kind, model, sensor)
+        plant_m = _Fast(model.functions["plant"])
+        pi_m = np.asarray(model.pi_true, dtype=float)
+
+        def rhs(t, z):
+            calls[0] += 1
+            q, qd, th = z[:n], z[n:2 * n], z[2 * n:]
+            tau, thd = ctrl_m(q, qd, t, th, sensor.measure(q))
+            qdd = plant_m(q, qd, tau, pi_m)[0]
+            return np.concatenate([qd, qdd, thd])
+    elif isinstance(obj, _SymbolicBackend):
         f = _Fast(_closed_loop_rhs(model))
 
         def rhs(t, z):
@@ -688,8 +787,15 @@ def _run_continuous(model, obj, kind, tgrid, q0, qd0, th0, method, rtol, atol, m
         last = int(np.argmin(keep))
         Z, tt = Z[:last], tt[:last]
     Q, QD, TH = Z[:, :n].copy(), Z[:, n:2 * n].copy(), Z[:, 2 * n:].copy()
+    if sensor is not None:
+        ctrl_m = _controller_call(obj, kind, model, sensor)
+        log = [sensor.measure(Q[k]) for k in range(tt.size)]
+        TAU, THD = np.empty_like(Q), np.empty_like(TH)
+        for k in range(tt.size):
+            TAU[k], THD[k] = ctrl_m(Q[k], QD[k], tt[k], TH[k], log[k])
+        return tt, Q, QD, TH, TAU, THD, calls[0], ok, msg, _stack_meas(log)
     TAU, THD = _controller_on_samples(model, obj, tt, Q, QD, TH)
-    return tt, Q, QD, TH, TAU, THD, calls[0], ok, msg
+    return tt, Q, QD, TH, TAU, THD, calls[0], ok, msg, None
 
 
 def _controller_on_samples(model, obj, tt, Q, QD, TH):
@@ -708,8 +814,12 @@ def _controller_on_samples(model, obj, tt, Q, QD, TH):
     return TAU, THD
 
 
-def _diagnostics(model, tt, Q, QD, TH) -> dict[str, np.ndarray]:
-    """Every output of ``diagnostics`` at the samples, vectorised with ``map``."""
+def _diagnostics(model, tt, Q, QD, TH, meas=None, sensor=None) -> dict[str, np.ndarray]:
+    """Every output of ``diagnostics`` at the samples, vectorised with ``map`` (with a sensor:
+    ``diagnostics_measured`` at the measurements, ``x`` the true reading, plus the
+    measurements)."""
+    if meas is not None and sensor is not None:
+        return _diagnostics_measured(model, tt, Q, QD, TH, meas, sensor)
     D = model.functions["diagnostics"]
     N = tt.size
     names = D.name_out()
@@ -724,4 +834,39 @@ def _diagnostics(model, tt, Q, QD, TH) -> dict[str, np.ndarray]:
     for k, v in zip(names, out, strict=True):
         a = np.asarray(v, dtype=float).T  # (N, k)
         res[k] = a[:, 0].copy() if a.shape[1] == 1 else a.copy()
+    return res
+
+
+def _diagnostics_measured(model, tt, Q, QD, TH, meas, sensor) -> dict[str, np.ndarray]:
+    D = model.functions["diagnostics_measured"]
+    N = tt.size
+    theta = np.asarray(model.theta_true, dtype=float)
+    names = D.name_out()
+    n_x = D.size1_in("x_meas")
+    if N == 0:
+        res = {k: np.zeros((0,) if D.nnz_out(i) == 1 else (0, D.nnz_out(i)))
+               for i, k in enumerate(names)}
+        res.update(x_meas=np.zeros((0, n_x)), visible=np.zeros((0, D.size1_in("visible"))))
+        return res
+    x_true = np.array(sensor.true_x.map(N)(Q.T)).T.reshape(N, n_x)
+    # V of (58) is a function of the true state: where a point is invisible (its measurement is
+    # zeros) the diagnostics use its true image; de_x and w are masked by visible anyway
+    x_diag = meas["x_meas"].copy()
+    for i, b in enumerate(sensor.blocks):
+        hid = meas["visible"][:, i] < 0.5
+        x_diag[hid, b] = x_true[hid, b]
+    args = [Q.T, QD.T, tt.reshape(1, -1), TH.T, theta, x_diag.T, meas["visible"].T]
+    if "r_meas" in D.name_in():
+        args.append(meas["r_meas"].T)
+    out = D.map(N)(*args)
+    res = {}
+    for k, v in zip(names, out, strict=True):
+        a = np.asarray(v, dtype=float).T
+        res[k] = a[:, 0].copy() if a.shape[1] == 1 else a.copy()
+    res.pop("x")
+    res["x_meas"] = meas["x_meas"].copy()
+    res["x"] = x_true
+    res["visible"] = meas["visible"].reshape(N, -1).copy()
+    if "r_meas" in meas:
+        res["r_meas"] = meas["r_meas"].copy()
     return res
