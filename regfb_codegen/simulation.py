@@ -122,7 +122,8 @@ class _SymbolicBackend:
     def __init__(self, model: Any) -> None:
         self.model = model
         self._ctrl = _Fast(model.functions["controller"])
-        self._meas = _Fast(model.functions["controller_measured"])
+        f_meas = model.functions.get("controller_measured")  # hand-made models may lack it
+        self._meas = _Fast(f_meas) if f_meas is not None else None
 
     def controller(self, q, qd, t, theta_hat):
         tau, thd = self._ctrl(q, qd, t, theta_hat)
