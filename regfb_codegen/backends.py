@@ -266,7 +266,9 @@ def _compiler() -> list[str]:
 def _compile_library(prefix: str, sources: dict[str, bytes]) -> Path:
     """Folder in the cache holding ``lib<prefix>.so`` built from ``sources`` (built if needed)."""
     cc = _compiler()
-    command = [*cc, *_C_FLAGS, "-o", f"lib{prefix}.so", f"{prefix}.c", f"{prefix}_core.c", "-lm"]
+    extra = [f"{prefix}_sim.c"] if f"{prefix}_sim.c" in sources else []  # host-only loop
+    command = [*cc, *_C_FLAGS, "-o", f"lib{prefix}.so", f"{prefix}.c", f"{prefix}_core.c", *extra,
+               "-lm"]
     h = hashlib.sha256()
     h.update(repr((command, sys.platform)).encode())
     for name in sorted(sources):
@@ -417,8 +419,92 @@ def load_backend(
     }
     sources[f"{prefix}_ctypes.py"] = r.ctypes_module
     stale = _stale(directory, sources)
+    if r.is_regfb_model:  # the sampled closed loop in C (not a file of the generated folder)
+        sources[f"{prefix}_sim.c"] = r.sim_source
     folder = _compile_library(prefix, sources)
     module = _load_module(folder / f"{prefix}_ctypes.py", f"regfb_generated_{prefix}_ctypes")
     library = module.Library(folder / f"lib{prefix}.so")
     calls = {n: _c_call(library.fast(n), s) for n, s in sigs.items()}
-    return Backend(kind, model, calls, location=Path(library.path), stale=stale)
+    backend = Backend(kind, model, calls, location=Path(library.path), stale=stale)
+    if r.is_regfb_model:
+        backend.sampled_loop = SampledLoop(Path(library.path), prefix, model)
+    return backend
+
+
+class SampledLoop:
+    """The sampled closed loop of :func:`regfb_codegen.simulation.simulate` run in C.
+
+    ``<prefix>_simulate_sampled`` of the host-only ``<prefix>_sim.c`` (``templates/c_sim.c.j2``,
+    compiled into the ``c`` backend's library): per sample the generated controller (54)-(55),
+    zero-order hold of tau over the period, ``substeps`` classical RK4 steps of the generated
+    plant (1) at the given parameters, explicit Euler on theta_hat -- the operations of the
+    Python loop in the same order, so the two agree to the last bit (tested).
+
+    Parameters
+    ----------
+    library : pathlib.Path
+        The shared library of the ``c`` backend.
+    prefix : str
+        ``codegen.prefix``.
+    model : Model
+        Gives the sizes n, p and the number of plant parameters.
+    """
+
+    def __init__(self, library: Path, prefix: str, model: Any) -> None:
+        import ctypes
+
+        self._ct = ctypes
+        self._lib = ctypes.CDLL(str(library))
+        size = self._lib[f"{prefix}_sim_real_size"]
+        size.restype = ctypes.c_int32
+        self.real_bytes = int(size())
+        f = self._lib[f"{prefix}_simulate_sampled"]
+        pd = ctypes.POINTER(ctypes.c_double)
+        f.restype = ctypes.c_int32
+        f.argtypes = [ctypes.c_int32, pd, ctypes.c_double, ctypes.c_int32, pd, pd, pd, pd,
+                      pd, pd, pd, pd, pd]
+        self._f = f
+        plant = model.functions["plant"]
+        self.n = int(plant.size1_in(0))
+        self.n_pi = int(plant.size1_in(3))
+        self.p = int(model.functions["controller"].size1_in(3))
+
+    @property
+    def available(self) -> bool:
+        """The library computes in double (a ``codegen.real: float`` build is not used)."""
+        return self.real_bytes == 8
+
+    def __call__(self, t: Any, q0: Any, qd0: Any, theta_hat0: Any, period: float,
+                 substeps: int, pi: Any) -> tuple[np.ndarray, ...]:
+        """Run the loop on the time grid ``t`` (one sample per entry).
+
+        Returns
+        -------
+        tuple
+            ``(q, qd, theta_hat, tau, theta_hat_dot, samples)``: arrays of shape
+            ``(len(t), n)`` or ``(len(t), p)`` and the number of complete samples (``len(t)``,
+            or the index of the first sample whose controller output is not finite; that
+            sample's ``tau`` and ``theta_hat_dot`` rows hold the output).
+        """
+        if not self.available:
+            raise GenerationError("the C library is not double precision")
+        t = np.ascontiguousarray(t, dtype=float)
+        N = int(t.size)
+        n, p = self.n, self.p
+        vecs = []
+        for v, k in ((q0, n), (qd0, n), (theta_hat0, p), (pi, self.n_pi)):
+            a = np.ascontiguousarray(v, dtype=float).reshape(-1)
+            if a.size != k:
+                raise ValueError(f"expected {k} values, got {a.size}")
+            vecs.append(a)
+        out = [np.zeros((N, k)) for k in (n, n, p, n, p)]
+        pd = self._ct.POINTER(self._ct.c_double)
+
+        def ptr(a: np.ndarray) -> Any:
+            return a.ctypes.data_as(pd)
+
+        done = int(self._f(N, ptr(t), float(period), int(substeps), *map(ptr, vecs),
+                           *map(ptr, out)))
+        if done < 0:
+            raise ValueError(f"bad arguments: samples {N}, substeps {substeps}")
+        return (*out, done)

@@ -793,6 +793,16 @@ class _Renderer:
         })
         return files
 
+    @cached_property
+    def sim_source(self) -> bytes:
+        """``<prefix>_sim.c``: the sampled closed loop in C (``templates/c_sim.c.j2``), host-only.
+
+        Not a file of the generated folder: :mod:`regfb_codegen.backends` compiles it into the
+        ``c`` backend's shared library, where :func:`regfb_codegen.simulation.simulate` runs it
+        in sampled mode.
+        """
+        return template_env().get_template("c_sim.c.j2").render(self._c_context()).encode("utf-8")
+
     @property
     def is_regfb_model(self) -> bool:
         """A model built by :func:`regfb_codegen.build` (it gets the firmware interface, the

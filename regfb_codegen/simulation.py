@@ -23,6 +23,12 @@ Two modes
     integrated over the period by ``substeps`` classical RK4 steps (default 4 at 1 kHz, i.e. a
     0.25 ms step on a smooth ODE; checked against ``solve_ivp`` at ``rtol = 1e-12`` in the tests).
     ``steps`` counts controller calls (one per sample, the last sample included).
+    With the ``c`` backend and no sensor model the whole loop runs in C
+    (``<prefix>_simulate_sampled``, :class:`regfb_codegen.backends.SampledLoop`): the same
+    operations in the same order, on the generated plant at ``model.pi_true``. It agrees with
+    this Python loop to rounding, not bit for bit: :func:`rk4_plant_step` lets CasADi fold
+    ``pi_true`` into the SX expression of the plant, which changes the last bit of about one
+    plant evaluation in ten. With sensors the Python loop is used (the sensor model is Python).
 
 Sensors
 -------
@@ -681,6 +687,14 @@ def _controller_call(obj: Any, kind: str, model: Any, sensor: Any = None) -> Cal
 
 def _run_sampled(model, obj, kind, tgrid, q0, qd0, th0, T, substeps, sensor=None):
     """Zero-order-hold loop (see the module docstring)."""
+    loop = getattr(obj, "sampled_loop", None)  # the c backend: the same loop in C
+    if sensor is None and loop is not None and loop.available:
+        N = tgrid.size
+        Q, QD, TH, TAU, THD, last = loop(tgrid, q0, qd0, th0, T, substeps, model.pi_true)
+        ok = last == N
+        msg = "ok" if ok else f"non-finite controller output at t = {tgrid[last]:.6g} s"
+        return (tgrid[:last], Q[:last], QD[:last], TH[:last], TAU[:last], THD[:last],
+                N if ok else last + 1, ok, msg, None)
     ctrl = _controller_call(obj, kind, model, sensor)
     meas_log: list[tuple] = []
     step = _Fast(rk4_plant_step(model, T, substeps))

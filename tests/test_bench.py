@@ -155,3 +155,154 @@ def test_scaling_table_takes_any_specs(result):
 
 def test_cli_bench_bad_input(capsys):
     assert main(["bench", "no/such/spec.yaml", "--quick"]) == 2
+
+
+# ------------------------------------------------------------------------------------------------
+# the sampled closed loop in C (simulate(backend="c", mode="sampled"), <prefix>_sim.c)
+
+
+@pytest.fixture(scope="module")
+def model51():
+    return build(load_spec(SPEC))
+
+
+@pytest.fixture(scope="module")
+def c51(model51):
+    from regfb_codegen.backends import load_backend
+
+    return load_backend(model51, "c")
+
+
+class _PythonLoop:
+    """The c backend's controller without its C loop: simulate() runs its Python loop."""
+
+    kind = "c"
+
+    def __init__(self, backend):
+        self.controller = backend.controller
+
+
+def _numpy_loop(model, backend, duration, rate=1000.0, substeps=4):
+    """A second implementation of the sampled loop: classical RK4 written here in NumPy on the
+    plant evaluated numerically by CasADi at the true parameters (so nothing is folded into an
+    expression), zero-order hold, explicit Euler on theta_hat, the C controller of the backend."""
+    plant = model.functions["plant"]
+    pi = np.asarray(model.pi_true, dtype=float)
+    T = 1.0 / rate
+    h = T / substeps
+    t = np.arange(int(round(duration * rate)) + 1) / rate
+    q = np.array(model.spec.simulation.q0, dtype=float)
+    qd = np.array(model.spec.simulation.qd0, dtype=float)
+    th = np.array(model.theta_hat0, dtype=float)
+
+    def acc(a, b, tau):
+        return np.asarray(plant(a, b, tau, pi), dtype=float).ravel()
+
+    out = {k: [] for k in ("q", "qd", "theta_hat", "tau", "theta_hat_dot")}
+    for k, tk in enumerate(t):
+        tau, thd = (np.asarray(v, dtype=float).ravel() for v in backend.controller(q, qd, tk, th))
+        for key, v in zip(out, (q, qd, th, tau, thd), strict=True):
+            out[key].append(v.copy())
+        if k + 1 == t.size:
+            break
+        for _ in range(substeps):
+            k1v = acc(q, qd, tau)
+            k2q = qd + h / 2 * k1v
+            k2v = acc(q + h / 2 * qd, k2q, tau)
+            k3q = qd + h / 2 * k2v
+            k3v = acc(q + h / 2 * k2q, k3q, tau)
+            k4q = qd + h * k3v
+            k4v = acc(q + h * k3q, k4q, tau)
+            q, qd = (q + h / 6 * (qd + 2 * k2q + 2 * k3q + k4q),
+                     qd + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v))
+        th = th + T * thd
+    return {k: np.array(v) for k, v in out.items()}
+
+
+def test_c_loop_is_bit_identical_to_a_numpy_loop(model51, c51):
+    from regfb_codegen.simulation import simulate
+
+    res = simulate(model51, backend=c51, mode="sampled", duration=0.5)
+    assert res.metrics["success"] and res.metrics["steps"] == 501
+    ref = _numpy_loop(model51, c51, 0.5)
+    for key, want in ref.items():
+        np.testing.assert_array_equal(getattr(res, key), want, err_msg=key)
+
+
+def test_c_loop_equals_the_python_loop_to_rounding(model51, c51):
+    """simulate(backend="c") runs the C loop; the same backend's controller in simulate()'s
+    Python loop gives the same run to rounding (CasADi folds pi_true into the Python loop's
+    plant step, which moves last bits), from the start next to q2 = 0 through the switch to
+    x-feedback (0.69 s)."""
+    from regfb_codegen.simulation import simulate
+
+    a = simulate(model51, backend=c51, mode="sampled", duration=3.0)
+    b = simulate(model51, backend=_PythonLoop(c51), mode="sampled", duration=3.0)
+    assert a.metrics["success"] and b.metrics["success"]
+    assert a.metrics["steps"] == b.metrics["steps"] == 3001
+    for key in ("q", "qd", "theta_hat", "tau", "theta_hat_dot"):
+        x, y = getattr(a, key), getattr(b, key)
+        scale = np.abs(y).max()
+        assert np.abs(x - y).max() <= 1e-12 * scale, key
+    assert a.metrics["time_left_r_region"] == b.metrics["time_left_r_region"]
+    # and the loop in C is at least an order of magnitude faster than the Python loop
+    assert a.metrics["wall_time_s"] < b.metrics["wall_time_s"] / 10
+
+
+def test_c_loop_stops_at_a_non_finite_output(model51, c51):
+    loop = c51.sampled_loop
+    assert loop.available and loop.real_bytes == 8
+    t = np.arange(10) / 1000.0
+    q0, qd0, th0 = model51.spec.simulation.q0, model51.spec.simulation.qd0, model51.theta_hat0
+    pi = np.array(model51.pi_true)
+    *arrays, done = loop(t, q0, qd0, th0, 1e-3, 4, pi)
+    assert done == 10 and all(np.all(np.isfinite(a)) for a in arrays)
+    pi[3] = np.nan  # I_O1: the plant turns the state into NaN after the first period
+    q, qd, th, tau, thd, done = loop(t, q0, qd0, th0, 1e-3, 4, pi)
+    assert done == 1
+    assert np.all(np.isfinite(tau[0])) and not np.all(np.isfinite(q[1]))
+    assert not np.all(np.isfinite(np.concatenate([tau[1], thd[1]])))
+    with pytest.raises(ValueError, match="expected 2 values"):
+        loop(t, [0.0], qd0, th0, 1e-3, 4, pi)
+    with pytest.raises(ValueError, match="substeps"):
+        loop(t, q0, qd0, th0, 1e-3, 0, pi)
+
+
+def test_simulate_reports_a_failure_of_the_c_loop(model51, c51):
+    from regfb_codegen.simulation import _run_sampled
+
+    t = np.arange(20) / 1000.0
+    q0 = np.array(model51.spec.simulation.q0)
+    qd0 = np.zeros(2)
+    th0 = np.full(4, 1e308)  # Y theta_hat overflows at once
+    a = _run_sampled(model51, c51, "c", t, q0, qd0, th0, 1e-3, 4)
+    b = _run_sampled(model51, _PythonLoop(c51), "c", t, q0, qd0, th0, 1e-3, 4)
+    for x, y in zip(a[:6], b[:6], strict=True):
+        np.testing.assert_array_equal(x, y)
+    assert a[6:9] == b[6:9] and a[7] is False and "non-finite" in a[8]
+
+
+def test_sensor_models_keep_the_python_loop(model51, c51):
+    """With a sensor model the C loop is not used (the sensors are simulated in Python)."""
+    from regfb_codegen.simulation import _run_sampled
+
+    class Refuse:
+        available = True
+
+        def __call__(self, *args):
+            raise AssertionError("the C loop must not run with a sensor model")
+
+    class WithLoop(_PythonLoop):
+        sampled_loop = Refuse()
+
+        def controller_measured(self, q, qd, t, th, x, vis):
+            return c51.controller(q, qd, t, th)
+
+    class Sensor:
+        def measure(self, q):
+            return np.zeros(2), np.ones(1), None
+
+    t = np.arange(5) / 1000.0
+    out = _run_sampled(model51, WithLoop(c51), "c", t, np.array(model51.spec.simulation.q0),
+                       np.zeros(2), np.array(model51.theta_hat0), 1e-3, 4, Sensor())
+    assert out[7] is True and out[0].size == 5 and out[9] is not None
