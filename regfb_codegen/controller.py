@@ -211,10 +211,18 @@ def build(spec: Spec, *, dh_formulation: str | None = None) -> Model:
         "dynamics", [dyn.q, dyn.qd, dyn.pi], [dyn.M, dyn.C, dyn.g], ["q", "qd", "pi"], ["M", "C", "g"]
     )
     tau_in = ca.SX.sym("tau", n)
-    if spatial and n > 3:
-        qdd = ca.solve(dyn.M, tau_in - ca.mtimes(dyn.C, dyn.qd) - dyn.g)
+    if spatial:
+        # C(q, qd) qd + g as the Newton-Euler expression at qd_r = qd, qdd_r = 0: one recursion,
+        # 2,141 operations for the 6-DOF spec instead of 6,021 for C qd + g with the AD'd C (the
+        # plant: 4,396 instead of 8,273, equal to 4e-16)
+        rhs_dyn = tau_in - ca.substitute(dyn.tau, ca.vertcat(dyn.qd_r, dyn.qdd_r),
+                                         ca.vertcat(dyn.qd, ca.SX.zeros(n)))
     else:
-        qdd = ca.mtimes(small_inverse(dyn.M), tau_in - ca.mtimes(dyn.C, dyn.qd) - dyn.g)
+        rhs_dyn = tau_in - ca.mtimes(dyn.C, dyn.qd) - dyn.g
+    if spatial and n > 3:
+        qdd = ca.solve(dyn.M, rhs_dyn)
+    else:
+        qdd = ca.mtimes(small_inverse(dyn.M), rhs_dyn)
     f_plant = ca.Function(
         "plant", [dyn.q, dyn.qd, tau_in, dyn.pi], [qdd], ["q", "qd", "tau", "pi"], ["qdd"]
     )
@@ -241,16 +249,40 @@ def build(spec: Spec, *, dh_formulation: str | None = None) -> Model:
     wrt = ca.vertcat(q, xs, rs, t)
     direction = ca.vertcat(qd, ca.mtimes(Jx_q, qd), ca.mtimes(Jr_q, qd), 1)
 
+    # Y theta_hat and Y' s of (54)-(55) for a DH chain. Its regressor is the Jacobian of the
+    # Newton-Euler tau(pi) = Y pi (2); as Y_b theta = Y E theta (E puts the base parameters at
+    # their columns `keep`), Y_b theta_hat = tau(E theta_hat) (one recursion) and
+    # Y_b' s = E' d(s' tau(pi))/d pi (its adjoint), without forming the n x p matrix Y_b: the
+    # 6-DOF spec's controller has 7,997 operations instead of 9,724, equal to 2.5e-15 (normwise,
+    # 2,000 random states). The planar Lagrangian tau is not smaller than Y (1,398 operations
+    # instead of 1,312 for the 5.1 spec): there Y is formed as before.
+    E = ca.DM.zeros(dyn.pi.shape[0], p)
+    for a, j in enumerate(keep):
+        E[j, a] = 1.0
+
+    def newton_euler_products(qd_r_: ca.SX, qdd_r_: ca.SX, s_: ca.SX) -> tuple[ca.SX, ca.SX]:
+        tau_pi = ca.substitute(dyn.tau, ca.vertcat(dyn.q, dyn.qd, dyn.qd_r, dyn.qdd_r),
+                               ca.vertcat(q, qd, qd_r_, qdd_r_))
+        Y_th = ca.substitute(tau_pi, dyn.pi, ca.mtimes(E, th_hat))
+        return Y_th, ca.mtimes(E.T, ca.gradient(ca.dot(s_, tau_pi), dyn.pi))
+
     def law(kp_: Any, ax_: Any, ar_: Any, Ks_: Any, Ld_: Any) -> tuple[ca.SX, ...]:
         """Eqs. (53)-(55) for given gains (numbers, or symbols for the tunable controller)."""
         rhs = ca.mtimes(Jp, xdf_v) - ax_ * ca.mtimes(Jx_q.T, dex_v) - ar_ * ca.mtimes(Jr_q.T, der_v)
         qd_r_ = ca.mtimes(B_inv, rhs)
         qdd_r_ = ca.jtimes(qd_r_, wrt, direction)
         s_ = qd - qd_r_
-        Y_ = f_reg(q, qd, qd_r_, qdd_r_)
+        if spatial:
+            Y_th, Yt_s = newton_euler_products(qd_r_, qdd_r_, s_)
+        else:
+            Y_ = f_reg(q, qd, qd_r_, qdd_r_)
         v_ = ax_ * ca.mtimes(Jx_q.T, dex_v) + ar_ * ca.mtimes(Jr_q.T, der_v)
-        tau_ = -ca.mtimes(B.T, kp_ * v_) - ca.mtimes(Ks_, s_) + ca.mtimes(Y_, th_hat)  # (54)
-        th_dot_ = -ca.mtimes([Ld_, Y_.T, s_])  # (55)
+        if spatial:
+            tau_ = -ca.mtimes(B.T, kp_ * v_) - ca.mtimes(Ks_, s_) + Y_th  # (54)
+            th_dot_ = -ca.mtimes(Ld_, Yt_s)  # (55)
+        else:
+            tau_ = -ca.mtimes(B.T, kp_ * v_) - ca.mtimes(Ks_, s_) + ca.mtimes(Y_, th_hat)  # (54)
+            th_dot_ = -ca.mtimes([Ld_, Y_.T, s_])  # (55)
         return qd_r_, qdd_r_, s_, v_, tau_, th_dot_
 
     # substitutions: the model's prediction (x = x(q), r = r(q), every point visible), and the

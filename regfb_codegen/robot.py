@@ -70,7 +70,10 @@ class Dynamics:
 
     ``M``, ``C`` (Christoffel form, so ``Mdot - 2C`` is skew-symmetric) and ``g`` are SX
     expressions of ``q``, ``qd`` and ``pi``; ``Y`` is the regressor of Eq. (2) evaluated at
-    reference signals: ``Y(q, qd, qd_r, qdd_r) pi = M qdd_r + C(q, qd) qd_r + g``.
+    reference signals: ``Y(q, qd, qd_r, qdd_r) pi = M qdd_r + C(q, qd) qd_r + g``. ``tau`` is
+    that right side as it was built (linear in ``pi``; for a DH chain the recursive Newton-Euler
+    expression, much smaller than ``Y`` times a vector: :func:`regfb_codegen.build` uses it for
+    ``Y theta_hat``, ``Y' s`` and the plant's ``C qd + g``).
     """
 
     q: ca.SX
@@ -82,6 +85,7 @@ class Dynamics:
     C: ca.SX
     g: ca.SX
     Y: ca.SX
+    tau: ca.SX | None = None
 
 
 def planar_dynamics(robot: Robot) -> Dynamics:
@@ -124,7 +128,8 @@ def planar_dynamics(robot: Robot) -> Dynamics:
     g = ca.gradient(potential, q)
     tau_ref = ca.mtimes(M, qdd_r) + ca.mtimes(C, qd_r) + g
     Y = ca.jacobian(tau_ref, pi)
-    return Dynamics(q=q, qd=qd, qd_r=qd_r, qdd_r=qdd_r, pi=pi, M=M, C=C, g=g, Y=Y)
+    return Dynamics(q=q, qd=qd, qd_r=qd_r, qdd_r=qdd_r, pi=pi, M=M, C=C, g=g, Y=Y,
+                    tau=tau_ref)
 
 
 def _round_sig(v: float, digits: int = 12) -> float:
@@ -443,4 +448,4 @@ def dh_dynamics(robot: Robot, formulation: str = DH_DEFAULT_FORMULATION) -> Dyna
     C = ca.substitute(ca.jacobian(tau, qd_r), qdd_r, zero)
     g = ca.substitute(ca.substitute(tau, qdd_r, zero), qd_r, zero)
     Y = ca.jacobian(tau, pi)
-    return Dynamics(q=q, qd=qd, qd_r=qd_r, qdd_r=qdd_r, pi=pi, M=M, C=C, g=g, Y=Y)
+    return Dynamics(q=q, qd=qd, qd_r=qd_r, qdd_r=qdd_r, pi=pi, M=M, C=C, g=g, Y=Y, tau=tau)

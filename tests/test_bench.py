@@ -306,3 +306,49 @@ def test_sensor_models_keep_the_python_loop(model51, c51):
     out = _run_sampled(model51, WithLoop(c51), "c", t, np.array(model51.spec.simulation.q0),
                        np.zeros(2), np.array(model51.theta_hat0), 1e-3, 4, Sensor())
     assert out[7] is True and out[0].size == 5 and out[9] is not None
+
+
+# ------------------------------------------------------------------------------------------------
+# the smaller expressions of a DH chain (controller.py): Newton-Euler products and plant
+
+
+@pytest.fixture(scope="module")
+def model_dh():
+    return build(load_spec(ROOT / "specs" / "dh_6dof_cartesian.yaml"))
+
+
+def test_dh_controller_products_equal_the_regressor_matrix(model_dh):
+    """Y_b theta_hat and Y_b' s of (54)-(55), computed without forming Y_b, against the base
+    regressor matrix of the model's `regressor` function (its Jacobian form) at random states:
+    tau(theta_hat) - tau(0) = Y_b theta_hat and theta_hat_dot = -L_d Y_b' s."""
+    m = model_dh
+    F = m.functions
+    rng = np.random.default_rng(8)
+    Ld = float(m.spec.adaptation.L_d[0])
+    worst = 0.0
+    for _ in range(40):
+        q = rng.uniform(-np.pi, np.pi, 6)
+        qd, t = rng.uniform(-1, 1, 6), rng.uniform(0, 40)
+        th = np.array(m.theta_hat0) * rng.uniform(0.8, 1.2, m.p)
+        tau, thd = (np.array(v).ravel() for v in F["controller"](q, qd, t, th))
+        tau0, _ = (np.array(v).ravel() for v in F["controller"](q, qd, t, np.zeros(m.p)))
+        qd_r = np.array(F["qd_ref"](q, t)).ravel()
+        qdd_r = np.array(F["qdd_ref"](q, qd, t)).ravel()
+        Y = np.array(F["regressor"](q, qd, qd_r, qdd_r))
+        s = qd - qd_r
+        for got, want in ((tau - tau0, Y @ th), (thd, -Ld * (Y.T @ s))):
+            worst = max(worst, np.abs(got - want).max() / max(np.abs(want).max(), 1e-12))
+    assert worst < 1e-12  # measured 1.7e-15
+
+
+def test_dh_plant_solves_the_dynamics(model_dh):
+    """qdd = plant(q, qd, tau, pi) with C qd + g from the Newton-Euler recursion satisfies
+    M qdd + C qd + g = tau with M, C, g of the `dynamics` function (C by AD)."""
+    F = model_dh.functions
+    rng = np.random.default_rng(9)
+    pi = np.array(model_dh.pi_true)
+    for _ in range(40):
+        q, qd, tau = rng.uniform(-np.pi, np.pi, 6), rng.uniform(-2, 2, 6), rng.uniform(-50, 50, 6)
+        qdd = np.array(F["plant"](q, qd, tau, pi)).ravel()
+        M, C, g = (np.array(v) for v in F["dynamics"](q, qd, pi))
+        np.testing.assert_allclose(M @ qdd + C @ qd + g.ravel(), tau, rtol=0, atol=1e-10)
