@@ -9,8 +9,10 @@
     through 256 recorded states (random q, q-dot, t, theta_hat) and times ``count`` calls with
     ``clock_gettime(CLOCK_MONOTONIC)``; ns per call, median of ``repeats`` repeats (the spread
     is in ``c_step_ns_samples``). The loop overhead (state index, one add) is included.
-    ``c_step_ns_by_flags`` times the same harness built with other flags (AVX2 encoding, the
-    native ISA, FMA contraction), each with its difference from CasADi.
+    ``c_step_ns_by_flags`` times the same harness built with other flags (no SLP
+    vectorization, AVX2 encoding, the native ISA, FMA contraction), each with its callgrind
+    count (not for ``-march=native``: valgrind does not decode AVX-512) and its difference from
+    CasADi.
 ``c_python_binding_step_ns``
     The generated ctypes binding's fast path (``Library.fast("controller")``: preallocated
     buffers): write the inputs from Python lists, call, read the outputs as lists. The other
@@ -37,29 +39,42 @@
 ``casadi_operation_count``
     ``model.functions["controller"].n_instructions()``.
 ``experiments``
-    The same law with fewer operations (CasADi's ``cse``; q_r-ddot by one forward directional
-    derivative), emitted by :mod:`regfb_codegen.cemit` and timed and counted the same way.
+    The same law with fewer CasADi operations (``casadi_cse``: CasADi's ``cse()`` on the
+    controller), emitted by :mod:`regfb_codegen.cemit` and timed and counted the same way.
 ``generate_and_compile_s``
     Wall time of spec file -> :func:`~regfb_codegen.load_spec` -> :func:`~regfb_codegen.build`
     -> :func:`~regfb_codegen.codegen.render` (every generated file, as ``regfb generate``) ->
     ``gcc -std=c99 -O2 -c <prefix>_core.c`` (the parts in ``generate_and_compile_breakdown_s``).
+    ``render_cm4_measurement`` is the part of the render spent in
+    :func:`regfb_codegen.firmware_report.measure_controller` (Cortex-M4 cross compiles for the
+    size and stack figures of ``manifest.json``); ``generate_and_compile_without_cm4_s`` is the
+    total without it.
 ``generated_code_bytes``
     ``core_c``: size of ``<prefix>_core.c``; ``core_object_text``: ``.text`` of its object
     (``size -A``); ``controller_text``: the symbol ``<prefix>_core_controller`` (``nm -S``).
 ``sim_throughput``
     Simulated seconds per wall second of :func:`regfb_codegen.simulation.simulate` in sampled
     mode at 1 kHz, per backend (``wall_time_s`` of the run: the loop, not the diagnostics
-    afterwards). ``c_closed_loop_sim_throughput`` is the same loop (controller, zero-order hold,
-    4 RK4 substeps of the generated plant, Euler theta_hat) written in C in the harness.
+    afterwards): ``symbolic``, ``python``, ``c`` (the whole loop in C, ``<prefix>_sim.c``) and
+    ``c_python_loop`` (the C controller inside simulate's Python loop). ``sim_c_loop_check``
+    compares the last two runs sample by sample.
+
+With ``scaling`` (``regfb bench --scaling``) the specs of :func:`scaling_variants` (a 3-DOF
+arm, a planar 8-link arm with 1, 2 and 4 feature points) are measured too, with
+``scaling_only`` (generation, code size, C step and callgrind), for the scaling table
+(:func:`scaling_rows`).
 
 Ratios are computed from the numbers of the same run (``ratios``). ``--quick`` shortens
 everything (fewer calls and repeats, 0.3 s simulated) for the tests. Nothing here is a
 pass/fail on time; the only checks (exit 1 of ``regfb bench``) are correctness ones: the NumPy
-reference and the harness agree with the generated code.
+reference, the harness and the binding agree with the generated code, and the sampled loop in C
+with the Python loop.
 """
 
 from __future__ import annotations
 
+import contextlib
+import copy
 import gc
 import importlib.util
 import itertools
@@ -75,7 +90,7 @@ import sys
 import tempfile
 import time
 import types
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -130,10 +145,14 @@ _DEFAULT_TARGETS = [("c_backend_30s_sampled_wall_s", 1.0, "max",
 
 _C_FLAGS = ("-std=c99", "-O2")
 #: Other compiler flags the C step is timed with (``c_step_ns_by_flags``; not the headline):
-#: VEX-encoded AVX2 code without contraction (``-std=c99`` keeps ``-ffp-contract=off``), the
-#: native ISA at -O3, and the native ISA with FMA contraction (no longer bit-identical). The
-#: first is skipped when /proc/cpuinfo does not list avx2 and fma.
-_FLAG_VARIANTS = (("-std=c99", "-O2", "-mavx2", "-mfma"),
+#: -O2 without gcc's straight-line (SLP) vectorizer, which gcc 12 turns on at -O2 and which
+#: packs scalar operations of the generated code into SSE2 pairs with extra shuffles (still
+#: portable and bit-identical); VEX-encoded AVX2 code without contraction (``-std=c99`` keeps
+#: ``-ffp-contract=off``); the native ISA at -O3; and the native ISA with FMA contraction (no
+#: longer bit-identical). The AVX2 variant is skipped when /proc/cpuinfo does not list avx2 and
+#: fma.
+_FLAG_VARIANTS = (("-std=c99", "-O2", "-fno-tree-slp-vectorize"),
+                  ("-std=c99", "-O2", "-mavx2", "-mfma"),
                   ("-std=c99", "-O3", "-march=native"),
                   ("-std=c99", "-O2", "-march=native", "-ffp-contract=fast"))
 
@@ -307,86 +326,18 @@ def _max_rel(a: Sequence[Any], b: Sequence[Any]) -> float:
 # the C harness
 
 
-def _c_array(vals: Sequence[float]) -> str:
-    return "{" + ", ".join(_c_number(float(v)) for v in vals) + "}"
-
-
-def _loop_source(model: Any, P: str) -> str:
-    """C of the sampled closed loop (``loop`` mode of the harness)."""
-    sim = model.spec.simulation
-    n, p = model.n, model.p
-    arr = _c_array
-    return f"""/* the sampled closed loop of regfb_codegen.simulation (mode "sampled") */
-static const {P}_real PI_TRUE[{len(model.pi_true)}] = {arr(model.pi_true)};
-
-static void deriv(const {P}_real *q, const {P}_real *qd, const {P}_real *tau, {P}_real *dq,
-                  {P}_real *dqd)
-{{
-    int i;
-    (void){P}_plant(q, qd, tau, PI_TRUE, dqd);
-    for (i = 0; i < {n}; ++i) dq[i] = qd[i];
-}}
-
-static void rk4(const {P}_real *tau, {P}_real h, {P}_real *q, {P}_real *qd)
-{{
-    {P}_real k1q[{n}], k1v[{n}], k2q[{n}], k2v[{n}], k3q[{n}], k3v[{n}], k4q[{n}], k4v[{n}];
-    {P}_real aq[{n}], av[{n}];
-    int i;
-    deriv(q, qd, tau, k1q, k1v);
-    for (i = 0; i < {n}; ++i) {{ aq[i] = q[i] + h / 2 * k1q[i]; av[i] = qd[i] + h / 2 * k1v[i]; }}
-    deriv(aq, av, tau, k2q, k2v);
-    for (i = 0; i < {n}; ++i) {{ aq[i] = q[i] + h / 2 * k2q[i]; av[i] = qd[i] + h / 2 * k2v[i]; }}
-    deriv(aq, av, tau, k3q, k3v);
-    for (i = 0; i < {n}; ++i) {{ aq[i] = q[i] + h * k3q[i]; av[i] = qd[i] + h * k3v[i]; }}
-    deriv(aq, av, tau, k4q, k4v);
-    for (i = 0; i < {n}; ++i) {{
-        q[i] = q[i] + h / 6 * (k1q[i] + 2 * k2q[i] + 2 * k3q[i] + k4q[i]);
-        qd[i] = qd[i] + h / 6 * (k1v[i] + 2 * k2v[i] + 2 * k3v[i] + k4v[i]);
-    }}
-}}
-
-static void loop(long steps, {P}_real period)
-{{
-    {P}_real q[{n}] = {arr(sim.q0)};
-    {P}_real qd[{n}] = {arr(sim.qd0)};
-    {P}_real th[{p}] = {arr(model.theta_hat0)};
-    {P}_real tau[{n}], thd[{p}];
-    const {P}_real h = period / 4;
-    long k;
-    int i, j;
-    double t0 = now_ns(), t1;
-    for (k = 0; k <= steps; ++k) {{
-        (void){P}_controller(q, qd, (({P}_real)k) * period, th, tau, thd);
-        if (k == steps) break;
-        for (j = 0; j < 4; ++j) rk4(tau, h, q, qd);
-        for (i = 0; i < {p}; ++i) th[i] = th[i] + period * thd[i];
-    }}
-    t1 = now_ns();
-    printf("%.9f", (t1 - t0) * 1e-9);
-    for (i = 0; i < {n}; ++i) printf(" %.17g", (double)q[i]);
-    for (i = 0; i < {n}; ++i) printf(" %.17g", (double)qd[i]);
-    for (i = 0; i < {p}; ++i) printf(" %.17g", (double)th[i]);
-    printf("\\n");
-}}
-"""
-
-
 def harness_source(model: Any, prefix: str, states: Sequence[Sequence[np.ndarray]], *,
                    function: Any = None, header: str | None = None, symbol: str | None = None,
-                   scalars_by_value: bool = True, loop: bool = True) -> str:
+                   scalars_by_value: bool = True) -> str:
     """C99 source of the timing harness for ``model`` (any spec: sizes from the function table).
 
     By default it calls the public API ``<prefix>_controller`` of ``<prefix>.h`` (scalar inputs
     by value); ``function``/``header``/``symbol``/``scalars_by_value=False`` time another
     emitted function with the same inputs instead (core calling convention, see
-    :mod:`regfb_codegen.cemit`); ``loop=False`` leaves out the closed loop (which needs
-    ``<prefix>_plant``).
+    :mod:`regfb_codegen.cemit`).
 
     Modes (``argv[1]``): ``time COUNT REPEATS`` prints ns per call of each repeat; ``calls COUNT``
-    only calls (for callgrind); ``check`` prints every output at every state (``%.17g``);
-    ``loop STEPS`` runs the sampled closed loop (as :func:`regfb_codegen.simulation.simulate`:
-    zero-order hold, 4 RK4 substeps of the plant at the true parameters, Euler theta_hat) from
-    the spec's initial state and prints the final state and the wall time.
+    only calls (for callgrind); ``check`` prints every output at every state (``%.17g``).
     """
     f = model.functions["controller"] if function is None else function
     ins, outs = _signature(f)
@@ -411,10 +362,6 @@ def harness_source(model: Any, prefix: str, states: Sequence[Sequence[np.ndarray
     check_print = "\n".join(
         f"        for (j = 0; j < {k}; ++j) printf(\"%.17g \", (double)out{i}[j]);"
         for i, (_, k) in enumerate(outs))
-    loop_call = (f"    if (argc >= 4 && strcmp(argv[1], \"loop\") == 0) {{\n"
-                 f"        loop(atol(argv[2]), ({P}_real)atof(argv[3]));\n"
-                 f"        return 0;\n    }}") if loop else ""
-    loop_src = _loop_source(model, P) if loop else ""
     names = [nm for nm, _ in ins]
     if names != ["q", "qd", "t", "theta_hat"]:
         raise GenerationError(f"unexpected controller inputs {names}")
@@ -454,7 +401,6 @@ static void run(long count)
     sink = acc;
 }}
 
-{loop_src}
 int main(int argc, char **argv)
 {{
     long j, k;
@@ -481,10 +427,8 @@ int main(int argc, char **argv)
         }}
         return 0;
     }}
-{loop_call}
     (void)j;
-    fprintf(stderr, "usage: %s time COUNT REPEATS | calls COUNT | check | loop STEPS PERIOD\\n",
-            argv[0]);
+    fprintf(stderr, "usage: %s time COUNT REPEATS | calls COUNT | check\\n", argv[0]);
     return 2;
 }}
 """
@@ -524,6 +468,30 @@ def _callgrind_total(exe: Path, count: int, work: Path) -> int:
 
 # ------------------------------------------------------------------------------------------------
 # one spec
+
+
+@contextlib.contextmanager
+def _timed_cm4_measurement() -> Iterator[list[float]]:
+    """Time :func:`regfb_codegen.firmware_report.measure_controller` while
+    :func:`regfb_codegen.codegen.render` runs it (the Cortex-M4 size and stack figures of
+    ``manifest.json``: cross compiles of the controller); yields the list of durations."""
+    from . import firmware_report
+
+    orig = firmware_report.measure_controller
+    spent: list[float] = []
+
+    def timed(*args: Any, **kwargs: Any) -> Any:
+        t0 = time.perf_counter()
+        try:
+            return orig(*args, **kwargs)
+        finally:
+            spent.append(time.perf_counter() - t0)
+
+    firmware_report.measure_controller = timed  # type: ignore[assignment]
+    try:
+        yield spent
+    finally:
+        firmware_report.measure_controller = orig  # type: ignore[assignment]
 
 
 def _load_reference(spec_path: Path) -> tuple[Any, str | None]:
@@ -580,6 +548,16 @@ def _casadi_buffer_call(f: Any) -> Callable[..., Any]:
     return ns["step"]
 
 
+class _ControllerOnly:
+    """The ``c`` backend's controller without its C loop: :func:`~regfb_codegen.simulation.simulate`
+    then runs its Python loop around the C controller (the path before ``<prefix>_sim.c``)."""
+
+    kind = "c"
+
+    def __init__(self, backend: Any) -> None:
+        self.controller = backend.controller
+
+
 def _trajectory_states(model: Any, duration: float) -> list[list[np.ndarray]]:
     """Controller inputs along a sampled run of the symbolic backend (every 20th sample)."""
     from .simulation import simulate
@@ -595,7 +573,8 @@ def _trajectory_states(model: Any, duration: float) -> list[list[np.ndarray]]:
 
 def bench_spec(spec_path: str | os.PathLike[str], *, quick: bool = False,
                work_dir: str | os.PathLike[str] | None = None,
-               log: Callable[[str], None] | None = None) -> dict[str, Any]:
+               log: Callable[[str], None] | None = None,
+               scaling_only: bool = False) -> dict[str, Any]:
     """Benchmark one spec (see the module docstring for the keys).
 
     Parameters
@@ -608,6 +587,10 @@ def bench_spec(spec_path: str | os.PathLike[str], *, quick: bool = False,
         Where to generate and compile (default: a temporary folder, removed afterwards).
     log : callable, optional
         Receives one line per stage (progress).
+    scaling_only : bool
+        Only what the scaling table needs: generation and compile time, code size, the C step
+        (100,000 calls x 7) and its callgrind count (no flag variants, experiments, Python
+        paths, NumPy reference or simulations).
     """
     say = log or (lambda _msg: None)
     spec_path = Path(spec_path)
@@ -619,14 +602,14 @@ def bench_spec(spec_path: str | os.PathLike[str], *, quick: bool = False,
         work = Path(work_dir)
         work.mkdir(parents=True, exist_ok=True)
     try:
-        return _bench_spec(spec_path, quick, work, say)
+        return _bench_spec(spec_path, quick, work, say, scaling_only)
     finally:
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
 
 
-def _bench_spec(spec_path: Path, quick: bool, work: Path,
-                say: Callable[[str], None]) -> dict[str, Any]:
+def _bench_spec(spec_path: Path, quick: bool, work: Path, say: Callable[[str], None],
+                scaling_only: bool = False) -> dict[str, Any]:
     from . import codegen
     from .backends import load_backend
     from .controller import build
@@ -634,7 +617,7 @@ def _bench_spec(spec_path: Path, quick: bool, work: Path,
     from .spec import load_spec
 
     cc = _cc()
-    res: dict[str, Any] = {"spec": str(spec_path)}
+    res: dict[str, Any] = {"spec": str(spec_path), "scaling_only": scaling_only}
 
     # ---- spec -> build -> render -> compile (one wall time) ----------------------------------
     say("generate and compile")
@@ -644,7 +627,8 @@ def _bench_spec(spec_path: Path, quick: bool, work: Path,
     t1 = time.perf_counter()
     model = build(spec)
     t2 = time.perf_counter()
-    files = codegen.render(model)
+    with _timed_cm4_measurement() as cm4_s:
+        files = codegen.render(model)
     t3 = time.perf_counter()
     prefix = str(spec.codegen.prefix)
     for name, data in files.items():
@@ -657,10 +641,14 @@ def _bench_spec(spec_path: Path, quick: bool, work: Path,
     res["generate_and_compile_s"] = t5 - t0
     res["generate_and_compile_breakdown_s"] = {
         "load_spec": t1 - t0, "build": t2 - t1, "render": t3 - t2, "write": t4 - t3,
-        "compile_core_object": t5 - t4}
+        "compile_core_object": t5 - t4, "render_cm4_measurement": sum(cm4_s)}
+    res["generate_and_compile_without_cm4_s"] = t5 - t0 - sum(cm4_s)
     res["name"] = model.name
     res["dimensions"] = {"n": model.n, "nx": model.nx, "nr": model.nr, "m": model.m,
                          "p": model.p}
+    res["dynamics"] = ("Newton-Euler" if spec.robot.kind == "dh" else "Lagrangian")
+    res["x_kind"] = spec.x.kind
+    res["plant_operation_count"] = int(model.functions["plant"].n_instructions())
 
     # ---- code size ---------------------------------------------------------------------------
     obj = gen / f"{prefix}_core.o"
@@ -694,7 +682,7 @@ def _bench_spec(spec_path: Path, quick: bool, work: Path,
     # ---- C harness ---------------------------------------------------------------------------
     say("C harness")
     ref_out = [np.concatenate([np.asarray(w).ravel(order="F") for w in f(*st)]) for st in states]
-    count, repeats = (20_000, 5) if quick else (400_000, 15)
+    count, repeats = (20_000, 5) if quick else ((100_000, 7) if scaling_only else (400_000, 15))
     (gen / "bench_harness.c").write_text(harness_source(model, prefix, states))
     exe = gen / "bench_harness"
     sources = ["bench_harness.c", f"{prefix}.c", f"{prefix}_core.c"]
@@ -707,33 +695,27 @@ def _bench_spec(spec_path: Path, quick: bool, work: Path,
     res["c_step_calls_per_repeat"] = count
     variants = {}
     cpu = _cpu_flags()
-    for flags in _FLAG_VARIANTS:
+    for flags in () if scaling_only else _FLAG_VARIANTS:
         if "-mavx2" in flags and not {"avx2", "fma"} <= cpu:
             continue
         alt = gen / ("bench_harness_" + re.sub(r"[^A-Za-z0-9]+", "_", " ".join(flags)).strip("_"))
         d, smp = _harness(cc, flags, sources, alt, ref_out, count, repeats)
         variants[" ".join(flags)] = {"c_step_ns": statistics.median(smp),
-                                     "max_rel_diff_vs_casadi": d}
+                                     "max_rel_diff_vs_casadi": d, "exe": alt}
     res["c_step_ns_by_flags"] = variants
 
     # ---- experiments: the same law with fewer operations ---------------------------------------
     say("experiments")
     import casadi as ca
 
-    from .analyze import law
-
     sx_in = f.sx_in()
     variants_fn = {
         "casadi_cse": (ca.Function("bench_x_controller", sx_in, ca.cse(f.call(sx_in)),
                                    f.name_in(), f.name_out()),
                        "casadi.cse() applied to the controller's outputs"),
-        "qdd_by_jtimes": (law(model, qdd="jtimes"),
-                          "q_r-ddot as one forward directional derivative "
-                          "jtimes(qd_r, [q; t], [qd; 1]) instead of jacobian(qd_r, q) qd + "
-                          "jacobian(qd_r, t) (the law composed by regfb_codegen.analyze.law)"),
     }
     experiments: dict[str, Any] = {}
-    for key, (fun, what) in variants_fn.items():
+    for key, (fun, what) in () if scaling_only else variants_fn.items():
         fun = ca.Function("bench_x_controller", fun.sx_in(), fun.call(fun.sx_in()),
                           f.name_in(), f.name_out())
         src, hdr = emit([fun], prefix="bench_x", header_name=f"bench_{key}_core.h")
@@ -741,7 +723,7 @@ def _bench_spec(spec_path: Path, quick: bool, work: Path,
         (gen / f"bench_{key}_core.h").write_text(hdr)
         (gen / f"bench_harness_{key}.c").write_text(harness_source(
             model, "bench_x", states, function=fun, header=f"bench_{key}_core.h",
-            symbol="bench_x_controller", scalars_by_value=False, loop=False))
+            symbol="bench_x_controller", scalars_by_value=False))
         d, smp = _harness(cc, _C_FLAGS, [f"bench_harness_{key}.c", f"bench_{key}_core.c"],
                           gen / f"bench_harness_{key}", ref_out, count, repeats)
         experiments[key] = {"what": what + "; emitted by cemit, timed by the same harness",
@@ -759,9 +741,18 @@ def _bench_spec(spec_path: Path, quick: bool, work: Path,
         for key, ex in res["experiments"].items():
             ex["callgrind_instructions_per_step"] = _callgrind_per_call(
                 gen / f"bench_harness_{key}", n1, n2, gen)
+        for flags, v in res["c_step_ns_by_flags"].items():
+            # valgrind 3.19 does not decode the AVX-512 of -march=native on this CPU
+            v["callgrind_instructions_per_step"] = (
+                None if "-march=native" in flags
+                else _callgrind_per_call(v["exe"], n1, n2, gen))
     else:  # pragma: no cover - valgrind is installed where the benchmarks run
         res["callgrind_instructions_per_step"] = None
         res["callgrind_calls"] = "valgrind not found"
+    for v in res["c_step_ns_by_flags"].values():
+        v.pop("exe")
+    if scaling_only:
+        return res
 
     # ---- Python-side paths -------------------------------------------------------------------
     say("Python paths")
@@ -825,24 +816,33 @@ def _bench_spec(spec_path: Path, quick: bool, work: Path,
     dur = 0.3 if quick else 30.0
     thr: dict[str, float] = {}
     walls: dict[str, float] = {}
-    finals: dict[str, np.ndarray] = {}
-    for kind in ("symbolic", "python", "c"):
-        r = simulate(model, backend=kind, mode="sampled", duration=dur, rate_hz=_SIM_RATE_HZ,
+    runs: dict[str, Any] = {}
+    backends: dict[str, Any] = {"symbolic": "symbolic", "python": "python", "c": cb,
+                                "c_python_loop": _ControllerOnly(cb)}
+    for kind, backend in backends.items():
+        r = simulate(model, backend=backend, mode="sampled", duration=dur, rate_hz=_SIM_RATE_HZ,
                      generated_dir=str(gen))
         walls[kind] = float(r.metrics["wall_time_s"])
         thr[kind] = float(r.metrics["duration"]) / walls[kind]
-        finals[kind] = np.concatenate([r.q[-1], r.qd[-1], r.theta_hat[-1]])
+        runs[kind] = r
     res["sim_throughput"] = thr
     res["sim_wall_s"] = walls
     res["sim_duration_s"] = dur
     res["sim_rate_hz"] = _SIM_RATE_HZ
-    steps = int(round(dur * _SIM_RATE_HZ))
-    out = _run([str(exe), "loop", str(steps), repr(1.0 / _SIM_RATE_HZ)], gen, "harness loop")
-    vals = [float(v) for v in out.split()]
-    res["c_closed_loop_sim_throughput"] = dur / vals[0]
-    res["c_closed_loop_wall_s"] = vals[0]
-    res["c_closed_loop_final_state_max_abs_diff_vs_simulate"] = float(
-        np.max(np.abs(np.array(vals[1:]) - finals["c"])))
+    a, b = runs["c"], runs["c_python_loop"]
+    res["sim_c_loop_check"] = {
+        "samples": [int(a.t.size), int(b.t.size)],
+        "max_rel_diff_vs_python_loop": max(
+            float(np.max(np.abs(getattr(a, k) - getattr(b, k))) / max(
+                float(np.max(np.abs(getattr(b, k)))), 1e-300))
+            for k in ("q", "qd", "theta_hat", "tau", "theta_hat_dot"))
+        if a.t.size == b.t.size else math.inf,
+        "metric": "max over q, qd, theta_hat, tau, theta_hat_dot of max|C - Python| / max|Python| "
+                  "(the same C controller; the Python loop's plant step has pi_true folded in by "
+                  "CasADi, so the last bits differ)",
+    }
+    res["sim_c_loop_check"]["passed"] = res["sim_c_loop_check"]["max_rel_diff_vs_python_loop"] \
+        <= 1e-9
     res["c_backend_30s_sampled_wall_s"] = walls["c"] if dur == 30.0 else None
 
     # ---- ratios (same run) ---------------------------------------------------------------------
@@ -856,7 +856,7 @@ def _bench_spec(spec_path: Path, quick: bool, work: Path,
         "binding_overhead_ns": res["c_python_binding_step_ns"] - c,
         "binding_speedup_vs_casadi_function":
             res["casadi_function_step_ns"] / res["c_python_binding_step_ns"],
-        "c_closed_loop_vs_c_backend_sim": res["c_closed_loop_sim_throughput"] / thr["c"],
+        "sim_c_loop_vs_python_loop": thr["c"] / thr["c_python_loop"],
     }
     res["ratios"] = ratios
     res["targets"] = _targets(res)
@@ -874,40 +874,178 @@ def _targets(res: dict[str, Any]) -> list[dict[str, Any]]:
 
 
 # ------------------------------------------------------------------------------------------------
+# scaling variants
+
+#: The committed specs the scaling variants are built from (repository files, like the NumPy
+#: reference: absent from an installed wheel).
+SPECS_DIR = Path(__file__).resolve().parent.parent / "specs"
+
+#: Feature points of the planar 8-link variants: the links carrying a point, per m.
+PLANAR8_POINTS: dict[int, tuple[int, ...]] = {1: (8,), 2: (4, 8), 4: (2, 4, 6, 8)}
+
+#: The camera of the planar 8-link variants: a pinhole 1 m above the base looking straight
+#: down (camera x = world x, camera y = -world y), 500 px per metre in the robot plane.
+PLANAR8_CAMERA = {"model": "pinhole", "focal": [500.0, 500.0], "principal": [320.0, 240.0],
+                  "position": [0.0, 0.0, 1.0], "rpy": ["pi", 0.0, 0.0], "units": "px"}
+
+
+def _read_yaml(path: Path) -> dict[str, Any]:
+    import yaml
+
+    with open(path, encoding="utf-8") as fh:
+        return yaml.safe_load(fh)
+
+
+def _elbow_3dof(dh6: dict[str, Any]) -> dict[str, Any]:
+    """The first three links of the UR5-like spec (base yaw, shoulder, elbow): x = the 3-D
+    position of the frame-3 origin (J_x is 3 x 3, J_x^+ = J_x^-1 where it exists), r = q with
+    the elbow band q3 ~ 0 (external) and the shoulder singularity (the point on the axis of
+    joint 1: -a2 cos q2 - a3 cos(q2 + q3) = 0 without the wrist offset), everything else (regions
+    in x, trajectory, gains of the first three joints, plant) as in the 6-DOF spec."""
+    d = copy.deepcopy(dh6)
+    d["name"] = "bench_dh_3dof_elbow"
+    d["description"] = "regfb bench scaling variant: the first 3 links of dh_6dof_cartesian"
+    d["codegen"] = {"prefix": "bench_dh3"}
+    d["robot"]["links"] = d["robot"]["links"][:3]
+    d["simulation"]["plant"] = d["simulation"]["plant"][:3]
+    for key in ("q0", "qd0"):
+        d["simulation"][key] = d["simulation"][key][:3]
+    d["simulation"].pop("checks", None)
+    d["controller"]["K_s"] = d["controller"]["K_s"][:3]
+    reach = d["regions"]["reaching"]
+    reach["external"] = [r for r in reach["external"] if r.get("joint", 0) <= 3]
+    reach["internal"] = [{"kind": "expression", "k_r": 1.0e7,
+                          "expression": "(-0.425*cos(q2) - 0.39225*cos(q2 + q3))**2 - 0.08**2"}]
+    return d
+
+
+def _planar8_image(p51: dict[str, Any], m: int) -> dict[str, Any]:
+    """An 8-link planar arm as a DH chain (alpha = 0, the 5.1 arm's reach 0.7218 m in 8 equal
+    links, 2.4 kg in all, the plant 20 % heavier), x = the images of ``m`` feature points (the
+    ends of the links :data:`PLANAR8_POINTS`) through :data:`PLANAR8_CAMERA`, so dim x = 2 m <= 8
+    = n as J_x^+ = J_x' (J_x J_x')^-1 needs. Each point gets the 5.1 regions and trajectory
+    scaled by its link's reach (k/8) and mapped into the image (u = 500 X + 320,
+    v = -500 Y + 240 px); r = q with the 5.1 joint bands on joint 2. A code-size variant, not a
+    tuned experiment."""
+    d = copy.deepcopy(p51)
+    n = 8
+    length = 0.7218 / n
+    mass = 2.4 / n
+    d["name"] = f"bench_planar8_image_m{m}"
+    d["description"] = f"regfb bench scaling variant: 8-link planar DH arm, {m} image points"
+    d["codegen"] = {"prefix": f"bench_p8m{m}"}
+    rod = [1e-5, mass * length**2 / 12, mass * length**2 / 12, 0.0, 0.0, 0.0]
+    d["robot"] = {"kind": "dh", "gravity": [0.0, 0.0, 0.0],
+                  "links": [{"a": length, "alpha": 0.0, "d": 0.0, "mass": mass,
+                             "com": [length / 2, 0.0, 0.0], "inertia": rod} for _ in range(n)]}
+    d["simulation"]["plant"] = [{"mass": 1.2 * mass, "com": [0.55 * length, 0.0, 0.0],
+                                 "inertia": [1.2 * v for v in rod]} for _ in range(n)]
+    d["simulation"]["q0"] = [1.6] + [0.2] * (n - 1)
+    d["simulation"]["qd0"] = [0.0] * n
+    d["simulation"].pop("checks", None)
+    d["controller"]["K_s"] = [0.01] * n
+    f, (cu, cv) = 500.0, PLANAR8_CAMERA["principal"]
+
+    def point(xy: Sequence[float], s: float) -> list[float]:
+        return [f * s * xy[0] + cu, -f * s * xy[1] + cv]
+
+    desired, trajectories = [], []
+    ref, tr = p51["regions"]["desired"], p51["trajectory"]
+    for link in PLANAR8_POINTS[m]:
+        s = link / n
+        e = copy.deepcopy(ref)
+        for region in [*e["external"], *e["internal"]]:
+            region["center"] = point(region["center"], s)
+            region["semi_axes"] = [f * s * a for a in region["semi_axes"]]
+            region["weight"]["semi_axes"] = [f * s * a for a in region["weight"]["semi_axes"]]
+        lo, up = e["task"]["lower"], e["task"]["upper"]
+        e["task"]["lower"] = [f * s * lo[0] + cu, -f * s * up[1] + cv]
+        e["task"]["upper"] = [f * s * up[0] + cu, -f * s * lo[1] + cv]
+        desired.append(e)
+        vx, vy = tr["varying"]
+        trajectories.append({"constant": point(tr["constant"], s),
+                             "varying": [f"{f * s}*({vx})", f"{-f * s}*({vy})"],
+                             "period": tr["period"]})
+    x: dict[str, Any] = {"kind": "image", "camera": dict(PLANAR8_CAMERA)}
+    if m == 1:
+        x["link"] = PLANAR8_POINTS[m][0]
+        d["regions"]["desired"], d["trajectory"] = desired[0], trajectories[0]
+    else:
+        x["points"] = [{"link": k} for k in PLANAR8_POINTS[m]]
+        d["regions"]["desired"], d["trajectory"] = desired, trajectories
+    d["task"] = {"r": {"kind": "joint"}, "x": x}
+    return d
+
+
+def scaling_variants(out_dir: str | os.PathLike[str]) -> list[Path]:
+    """Write the specs of the scaling table that are not committed specs into ``out_dir``: the
+    3-DOF elbow arm (:func:`_elbow_3dof`) and the planar 8-link arm with 1, 2 and 4 image
+    feature points (:func:`_planar8_image`), built from ``specs/dh_6dof_cartesian.yaml`` and
+    ``specs/paper_5_1_singularity.yaml``. Returns the paths (empty when ``specs/`` is absent)."""
+    import yaml
+
+    dh6, p51 = SPECS_DIR / "dh_6dof_cartesian.yaml", SPECS_DIR / "paper_5_1_singularity.yaml"
+    if not (dh6.is_file() and p51.is_file()):
+        return []
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    docs = [_elbow_3dof(_read_yaml(dh6))]
+    docs += [_planar8_image(_read_yaml(p51), m) for m in sorted(PLANAR8_POINTS)]
+    paths = []
+    for d in docs:
+        path = out / f"{d['name']}.yaml"
+        path.write_text(yaml.safe_dump(d, sort_keys=False), encoding="utf-8")
+        paths.append(path)
+    return paths
+
+
+# ------------------------------------------------------------------------------------------------
 # several specs
 
 
 def bench(spec_paths: Sequence[str | os.PathLike[str]], *, quick: bool = False,
-          log: Callable[[str], None] | None = None) -> dict[str, Any]:
+          log: Callable[[str], None] | None = None, scaling: bool = False) -> dict[str, Any]:
     """Benchmark every spec; one object: ``machine``, ``quick``, ``specs`` (name -> results),
-    ``scaling`` (:func:`scaling_rows`) and ``passed`` (every correctness check passed)."""
+    ``scaling_variants`` (name -> results of :func:`bench_spec` with ``scaling_only``, for the
+    specs of :func:`scaling_variants` when ``scaling`` is true), ``scaling``
+    (:func:`scaling_rows` of both) and ``passed`` (every correctness check passed)."""
     machine = machine_info()
     specs: dict[str, Any] = {}
     for path in spec_paths:
         say = (lambda msg, _p=path: log(f"{_p}: {msg}")) if log else None
         r = bench_spec(path, quick=quick, log=say)
         specs[r["name"]] = r
+    extra: dict[str, Any] = {}
+    if scaling:
+        with tempfile.TemporaryDirectory(prefix="regfb-bench-variants-") as tmp:
+            for path in scaling_variants(tmp):
+                say = (lambda msg, _p=path.name: log(f"{_p}: {msg}")) if log else None
+                r = bench_spec(path, quick=quick, log=say, scaling_only=True)
+                r["spec"] = f"(regfb_codegen.bench.scaling_variants) {path.name}"
+                extra[r["name"]] = r
     passed = all(
         r["c_harness_check"]["passed"]
         and r["numpy_reference_check"].get("passed", True)
         and r["c_python_binding_check_max_rel_diff"] <= 1e-12
-        for r in specs.values())
+        and r["sim_c_loop_check"]["passed"]
+        for r in specs.values()) and all(r["c_harness_check"]["passed"] for r in extra.values())
     try:
         machine["loadavg_end"] = [round(v, 2) for v in os.getloadavg()]
     except OSError:
         machine["loadavg_end"] = None
-    return {"machine": machine, "quick": quick, "specs": specs,
-            "scaling": scaling_rows(specs.values()), "passed": passed,
+    return {"machine": machine, "quick": quick, "specs": specs, "scaling_variants": extra,
+            "scaling": scaling_rows([*specs.values(), *extra.values()]), "passed": passed,
             "python_executable": sys.executable}
 
 
 _SCALING_COLUMNS = (
     ("spec", "spec"), ("n", "n"), ("dim x", "nx"), ("features m", "m"), ("p", "p"),
-    ("CasADi ops", "casadi_operation_count"),
+    ("dynamics", "dynamics"), ("CasADi ops", "casadi_operation_count"),
     ("instructions / step", "callgrind_instructions_per_step"),
     ("C step ns", "c_step_ns"), ("core .c bytes", "core_c"),
     ("core .text bytes", "core_object_text"), ("controller .text bytes", "controller_text"),
     ("generate + compile s", "generate_and_compile_s"),
+    ("without CM4 size s", "generate_and_compile_without_cm4_s"),
 )
 
 
@@ -919,12 +1057,14 @@ def scaling_rows(results: Any) -> list[dict[str, Any]]:
         d = r["dimensions"]
         rows.append({
             "spec": r["name"], **d,
+            "dynamics": r.get("dynamics"),
             "casadi_operation_count": r["casadi_operation_count"],
             "callgrind_instructions_per_step": r["callgrind_instructions_per_step"],
             "c_step_ns": r["c_step_ns"],
             **{k: r["generated_code_bytes"][k]
                for k in ("core_c", "core_object_text", "controller_text")},
             "generate_and_compile_s": r["generate_and_compile_s"],
+            "generate_and_compile_without_cm4_s": r.get("generate_and_compile_without_cm4_s"),
         })
     return sorted(rows, key=lambda row: (row["n"], row["nx"], row["m"], row["spec"]))
 
@@ -957,7 +1097,8 @@ def summary_lines(result: dict[str, Any]) -> list[str]:
     keys = ["c_step_ns", "c_python_binding_step_ns", "python_generated_step_ns",
             "casadi_function_step_ns", "casadi_buffer_step_ns", "numpy_reference_step_ns",
             "callgrind_instructions_per_step", "casadi_operation_count",
-            "generate_and_compile_s", "c_closed_loop_sim_throughput"]
+            "generate_and_compile_s", "generate_and_compile_without_cm4_s",
+            "c_backend_30s_sampled_wall_s"]
     for name, r in result["specs"].items():
         lines.append(f"{name}:")
         for k in keys:
@@ -966,6 +1107,10 @@ def summary_lines(result: dict[str, Any]) -> list[str]:
             lines.append(f"  {'generated_code_bytes.' + k:>36}: {_fmt(v)}")
         for k, v in r["sim_throughput"].items():
             lines.append(f"  {'sim_throughput.' + k:>36}: {_fmt(v)} sim s / wall s")
+        chk = r["sim_c_loop_check"]
+        lines.append(f"  sampled loop in C vs the Python loop: max rel diff "
+                     f"{chk['max_rel_diff_vs_python_loop']:.1e}: "
+                     f"{'ok' if chk['passed'] else 'FAILED'}")
         for k, v in r["ratios"].items():
             lines.append(f"  {k:>36}: {_fmt(v)}")
         chk = r["numpy_reference_check"]
@@ -978,6 +1123,10 @@ def summary_lines(result: dict[str, Any]) -> list[str]:
         for t in r["targets"]:
             met = {True: "met", False: "MISSED", None: "not measured"}[t["met"]]
             lines.append(f"  target {t['target']}: {_fmt(t['value'])} -> {met}")
+    for name, r in result.get("scaling_variants", {}).items():
+        lines.append(f"{name} (scaling variant): C step {_fmt(r['c_step_ns'])} ns, "
+                     f"{_fmt(r['callgrind_instructions_per_step'])} instructions, "
+                     f"vs CasADi {r['c_harness_check']['max_rel_diff_vs_casadi']:.1e}")
     lines.append("")
     lines.append(scaling_markdown(result["scaling"]))
     return lines

@@ -62,6 +62,9 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("specs", nargs="*", metavar="SPEC", help="default: specs/*.yaml")
     b.add_argument("--quick", action="store_true", help="short runs (for tests)")
     b.add_argument("--json", action="store_true", help="print the results as one JSON object")
+    b.add_argument("--scaling", action="store_true",
+                   help="add the scaling variants (3-DOF arm, planar 8-link arm with 1, 2, 4 "
+                        "feature points) to the scaling table")
 
     a = sub.add_parser("analyze", help="closed loop linearized at the goal: poles, damping, "
                        "sampled-data stability and the longest stable sample period")
@@ -188,7 +191,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if dup:
         raise SpecError(f"several specs have the name {sorted(dup)}; names must be unique")
     log = None if args.json else (lambda msg: print(msg, file=sys.stderr, flush=True))
-    result = bench(paths, quick=args.quick, log=log)
+    result = bench(paths, quick=args.quick, log=log, scaling=args.scaling)
     if args.json:
         print(json.dumps(result, sort_keys=True))
     else:

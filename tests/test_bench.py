@@ -352,3 +352,53 @@ def test_dh_plant_solves_the_dynamics(model_dh):
         qdd = np.array(F["plant"](q, qd, tau, pi)).ravel()
         M, C, g = (np.array(v) for v in F["dynamics"](q, qd, pi))
         np.testing.assert_allclose(M @ qdd + C @ qd + g.ravel(), tau, rtol=0, atol=1e-10)
+
+
+@pytest.fixture(scope="module")
+def model_p8m2(tmp_path_factory):
+    from regfb_codegen.bench import scaling_variants
+
+    paths = scaling_variants(tmp_path_factory.mktemp("variants"))
+    path = next(p for p in paths if p.name == "bench_planar8_image_m2.yaml")
+    return build(load_spec(path))
+
+
+@pytest.mark.parametrize("which", ["model_dh", "model_p8m2"])
+def test_dh_reference_velocity_is_eq_53(which, request):
+    """q_r-dot of the model (Woodbury with the Sherman-Morrison blocks) against Eq. (53) written
+    with NumPy: (I_n - J^+ A J)^-1 (J^+ xd_f - alpha_x J' de_x - alpha_r J_r' de_r), J^+ the
+    Moore-Penrose pseudo-inverse, the n x n system solved directly; and det_B against
+    det(I_n - J^+ A J). The 6-DOF spec and the 8-link arm with 2 image points (A block diagonal,
+    Eq. 52)."""
+    m = request.getfixturevalue(which)
+    F = m.functions
+    ax, ar = m.spec.controller.alpha_x, m.spec.controller.alpha_r
+    rng = np.random.default_rng(10)
+    q0 = np.array(m.spec.simulation.q0)
+    checked = active = 0
+    for _ in range(20_000):
+        if active >= 25 and checked >= 50:
+            break
+        q = q0 + rng.normal(0, 0.8, m.n)
+        t = rng.uniform(0, 30)
+        x, J, r, Jr = (np.array(v) for v in F["kinematics"](q))
+        x, r = x.ravel(), r.ravel()
+        xd, _, A, xdf = (np.array(v) for v in F["desired"](x, t))
+        if not np.abs(A).max() > 0 and checked >= 25:
+            continue  # enough states outside the weight band: look for states inside it
+        de_x = np.array(F["potential_x"](x, xd.ravel())[1]).ravel()
+        de_r = np.array(F["potential_r"](r)[1]).ravel()
+        Jp = np.linalg.pinv(J)
+        if np.linalg.cond(J) > 1e6:
+            continue
+        Bn = np.eye(m.n) - Jp @ A @ J
+        want = np.linalg.solve(Bn, Jp @ xdf.ravel() - ax * J.T @ de_x - ar * Jr.T @ de_r)
+        got = np.array(F["qd_ref"](q, t)).ravel()
+        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12 * np.abs(want).max())
+        diag = dict(zip(F["diagnostics"].name_out(),
+                        F["diagnostics"](q, np.zeros(m.n), t, m.theta_hat0, m.theta_true),
+                        strict=True))
+        assert float(diag["det_B"]) == pytest.approx(np.linalg.det(Bn), rel=1e-9, abs=1e-12)
+        checked += 1
+        active += bool(np.abs(A).max() > 0)
+    assert active >= 25  # states in the weight band (A != 0), not only w = 0 or 1
