@@ -10,6 +10,7 @@ import math
 import re
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -29,7 +30,7 @@ SPEC = ROOT / "specs" / "paper_5_1_singularity.yaml"
 
 TIMES = ("c_step_ns", "c_python_binding_step_ns", "python_generated_step_ns",
          "casadi_function_step_ns", "casadi_buffer_step_ns", "numpy_reference_step_ns",
-         "generate_and_compile_s", "c_closed_loop_sim_throughput")
+         "generate_and_compile_s", "generate_and_compile_without_cm4_s")
 COUNTS = ("callgrind_instructions_per_step", "casadi_operation_count")
 
 
@@ -70,7 +71,11 @@ def test_every_key_present_and_positive(result):
         "core_object_text"]
     for part in ("load_spec", "build", "render", "compile_core_object"):
         assert _positive(r["generate_and_compile_breakdown_s"][part])
-    assert set(r["sim_throughput"]) == {"symbolic", "python", "c"}
+    cm4 = r["generate_and_compile_breakdown_s"]["render_cm4_measurement"]
+    assert 0 <= cm4 < r["generate_and_compile_breakdown_s"]["render"]
+    assert r["generate_and_compile_without_cm4_s"] == pytest.approx(
+        r["generate_and_compile_s"] - cm4)
+    assert set(r["sim_throughput"]) == {"symbolic", "python", "c", "c_python_loop"}
     assert all(_positive(v) for v in r["sim_throughput"].values())
     assert r["sim_rate_hz"] == 1000.0
     for key in ("speedup_vs_casadi_function", "speedup_vs_casadi_buffer", "speedup_vs_numpy",
@@ -85,6 +90,13 @@ def test_every_key_present_and_positive(result):
     for ex in r["experiments"].values():
         assert _positive(ex["c_step_ns"]) and _positive(ex["callgrind_instructions_per_step"])
         assert ex["max_rel_diff_vs_casadi"] < 1e-12
+    # flags that do not change the arithmetic: bit-identical to CasADi
+    for flags, v in r["c_step_ns_by_flags"].items():
+        assert _positive(v["c_step_ns"]), flags
+        if "-ffp-contract=fast" not in flags and "-m" not in flags:
+            assert v["max_rel_diff_vs_casadi"] == 0, flags
+    assert _positive(r["c_step_ns_by_flags"]["-std=c99 -O2 -fno-tree-slp-vectorize"][
+        "callgrind_instructions_per_step"])
 
 
 def test_implementations_agree(result):
@@ -95,8 +107,10 @@ def test_implementations_agree(result):
     assert chk["passed"] and chk["tolerance"] == NUMPY_REFERENCE_TOLERANCE
     assert chk["max_rel_diff"] <= NUMPY_REFERENCE_TOLERANCE
     assert chk["states"] > 256  # random states plus states along a sampled run
-    # the closed loop written in C in the harness reproduces simulate(backend="c")
-    assert r["c_closed_loop_final_state_max_abs_diff_vs_simulate"] < 1e-9
+    # the sampled loop in C reproduces the Python loop around the same C controller
+    chk = r["sim_c_loop_check"]
+    assert chk["passed"] and chk["max_rel_diff_vs_python_loop"] < 1e-12
+    assert chk["samples"][0] == chk["samples"][1] == 301
 
 
 def test_numpy_reference_equals_generated_code():
@@ -151,6 +165,27 @@ def test_scaling_table_takes_any_specs(result):
     assert md.count("\n") == 3 and "made_up_6dof" in md
     assert re.search(r"\| paper_5_1_singularity \| 2 \| 2 \| 1 \| 4 \|", md)
     assert result["scaling"][0]["spec"] == "paper_5_1_singularity"
+
+
+def test_scaling_variants_are_valid_specs(tmp_path):
+    """The specs regfb bench --scaling adds: they load, and have the dimensions the table needs
+    (2, 3, 6 joints with the committed specs; 1, 2 and 4 feature points with dim x <= n)."""
+    from regfb_codegen.bench import PLANAR8_POINTS, scaling_variants
+
+    paths = scaling_variants(tmp_path)
+    specs = {p.stem: load_spec(p) for p in paths}
+    dh3 = specs["bench_dh_3dof_elbow"]
+    assert dh3.robot.kind == "dh" and dh3.robot.n == 3 and dh3.x.kind == "cartesian"
+    for m, links in PLANAR8_POINTS.items():
+        sp = specs[f"bench_planar8_image_m{m}"]
+        assert sp.robot.n == 8 and len(sp.features) == m and 2 * m <= sp.robot.n
+        assert [pt.link for pt in sp.x.points] == list(links)
+    # the camera maps the base to the principal point and 1 m in the plane to 500 px
+    from regfb_codegen.taskspace import camera_project
+
+    cam = specs["bench_planar8_image_m1"].x.camera
+    u = np.array(ca.DM(camera_project(cam, np.array([0.2, -0.1, 0.0])))).ravel()
+    np.testing.assert_allclose(u, [320 + 100, 240 + 50], atol=1e-9)
 
 
 def test_cli_bench_bad_input(capsys):
