@@ -97,7 +97,7 @@ def _gains(model: Any) -> dict[str, float]:
     return dict(zip(model.gain_names, model.gains, strict=True))
 
 
-def law(model: Any, *, t0: float | None = None, qdd: str = "jacobian") -> ca.Function:
+def law(model: Any, *, t0: float | None = None, qdd: str = "jtimes") -> ca.Function:
     """The control law (53)-(55) composed from the model's named functions.
 
     Parameters
@@ -107,9 +107,10 @@ def law(model: Any, *, t0: float | None = None, qdd: str = "jacobian") -> ca.Fun
         ``None``: the moving-trajectory law ``(q, qd, t, theta_hat) -> (tau, theta_hat_dot)``
         (equal to ``model.functions["controller"]``). A number: the regulation law with the
         trajectory frozen at ``t0`` (see the module docstring), ``(q, qd, theta_hat) -> ...``.
-    qdd : {"jacobian", "jtimes"}
-        How q_r-ddot is formed: ``jacobian(qd_r, q) qd + jacobian(qd_r, t)`` (as the model does)
-        or one forward directional derivative ``jtimes(qd_r, [q; t], [qd; 1])``.
+    qdd : {"jtimes", "jacobian"}
+        How q_r-ddot is formed: one forward directional derivative
+        ``jtimes(qd_r, [q; t], [qd; 1])`` (the model's method; the 5.1 law then has 1,350
+        operations) or ``jacobian(qd_r, q) qd + jacobian(qd_r, t)`` (1,988).
     """
     from .controller import small_inverse
 
