@@ -977,6 +977,65 @@ def _planar8_image(p51: dict[str, Any], m: int) -> dict[str, Any]:
     return d
 
 
+def _planar8_lagrangian(p51: dict[str, Any]) -> dict[str, Any]:
+    """The 8-link arm of :func:`_planar8_image` as ``robot.kind: planar`` (Lagrangian dynamics,
+    x = the Cartesian tip with the 5.1 regions and trajectory unscaled): the formulation
+    comparison of :func:`formulation_comparison`."""
+    d = copy.deepcopy(p51)
+    n = 8
+    length, mass = 0.7218 / n, 2.4 / n
+    d["name"] = "bench_planar8_lagrangian"
+    d["codegen"] = {"prefix": "bench_p8l"}
+    d["robot"]["links"] = [{"length": length, "mass": mass, "com": [length / 2, 0.0],
+                            "inertia": mass * length**2 / 12} for _ in range(n)]
+    d["simulation"]["plant"] = [{"mass": 1.2 * mass, "com": [0.55 * length, 0.0],
+                                 "inertia": 1.2 * mass * length**2 / 12} for _ in range(n)]
+    d["simulation"]["q0"] = [1.6] + [0.2] * (n - 1)
+    d["simulation"]["qd0"] = [0.0] * n
+    d["simulation"].pop("checks", None)
+    d["controller"]["K_s"] = [0.01] * n
+    return d
+
+
+def formulation_comparison() -> list[dict[str, Any]]:
+    """CasADi operation counts of the same robot with different dynamics formulations (built,
+    not compiled): the 6-DOF spec with ``dh_formulation`` ``rnea`` (default) and ``jacobian``
+    (M from the link Jacobians, C from the Christoffel symbols by AD), and the 8-link planar arm
+    as ``planar`` (symbolic Lagrangian) and as a DH chain (Newton-Euler). Empty when ``specs/``
+    is absent."""
+    import tempfile as _tempfile
+
+    from .controller import build
+    from .spec import load_spec
+
+    dh6, p51 = SPECS_DIR / "dh_6dof_cartesian.yaml", SPECS_DIR / "paper_5_1_singularity.yaml"
+    if not (dh6.is_file() and p51.is_file()):
+        return []
+    rows = []
+
+    def row(what: str, model: Any, seconds: float) -> dict[str, Any]:
+        F = model.functions
+        return {"robot": what, "n": model.n, "p": model.p, "build_s": seconds,
+                **{f"{k}_operations": int(F[k].n_instructions())
+                   for k in ("controller", "plant", "regressor")}}
+
+    for formulation in ("rnea", "jacobian"):
+        t0 = time.perf_counter()
+        model = build(load_spec(dh6), dh_formulation=formulation)
+        rows.append(row(f"dh_6dof_cartesian, {formulation}", model, time.perf_counter() - t0))
+    import yaml
+
+    with _tempfile.TemporaryDirectory(prefix="regfb-bench-formulations-") as tmp:
+        for kind, doc in (("planar (Lagrangian)", _planar8_lagrangian(_read_yaml(p51))),
+                          ("dh (Newton-Euler), image x", _planar8_image(_read_yaml(p51), 1))):
+            path = Path(tmp) / f"{doc['name']}.yaml"
+            path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
+            t0 = time.perf_counter()
+            model = build(load_spec(path))
+            rows.append(row(f"8-link planar arm, {kind}", model, time.perf_counter() - t0))
+    return rows
+
+
 def scaling_variants(out_dir: str | os.PathLike[str]) -> list[Path]:
     """Write the specs of the scaling table that are not committed specs into ``out_dir``: the
     3-DOF elbow arm (:func:`_elbow_3dof`) and the planar 8-link arm with 1, 2 and 4 image
@@ -1008,7 +1067,8 @@ def bench(spec_paths: Sequence[str | os.PathLike[str]], *, quick: bool = False,
     """Benchmark every spec; one object: ``machine``, ``quick``, ``specs`` (name -> results),
     ``scaling_variants`` (name -> results of :func:`bench_spec` with ``scaling_only``, for the
     specs of :func:`scaling_variants` when ``scaling`` is true), ``scaling``
-    (:func:`scaling_rows` of both) and ``passed`` (every correctness check passed)."""
+    (:func:`scaling_rows` of both), ``formulations`` (:func:`formulation_comparison`, with
+    ``scaling``) and ``passed`` (every correctness check passed)."""
     machine = machine_info()
     specs: dict[str, Any] = {}
     for path in spec_paths:
@@ -1034,7 +1094,8 @@ def bench(spec_paths: Sequence[str | os.PathLike[str]], *, quick: bool = False,
     except OSError:
         machine["loadavg_end"] = None
     return {"machine": machine, "quick": quick, "specs": specs, "scaling_variants": extra,
-            "scaling": scaling_rows([*specs.values(), *extra.values()]), "passed": passed,
+            "scaling": scaling_rows([*specs.values(), *extra.values()]),
+            "formulations": formulation_comparison() if scaling else [], "passed": passed,
             "python_executable": sys.executable}
 
 

@@ -188,6 +188,16 @@ def test_scaling_variants_are_valid_specs(tmp_path):
     np.testing.assert_allclose(u, [320 + 100, 240 + 50], atol=1e-9)
 
 
+def test_formulation_comparison_builds_the_same_robots():
+    from regfb_codegen.bench import formulation_comparison
+
+    rows = formulation_comparison()
+    assert [(r["n"], r["p"]) for r in rows] == [(6, 36), (6, 36), (8, 22), (8, 22)]
+    for r in rows:
+        assert all(_positive(r[k]) for k in ("controller_operations", "plant_operations",
+                                            "regressor_operations", "build_s"))
+
+
 def test_cli_bench_bad_input(capsys):
     assert main(["bench", "no/such/spec.yaml", "--quick"]) == 2
 
