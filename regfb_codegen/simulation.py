@@ -27,8 +27,10 @@ Two modes
     (``<prefix>_simulate_sampled``, :class:`regfb_codegen.backends.SampledLoop`): the same
     operations in the same order, on the generated plant at ``model.pi_true``. It agrees with
     this Python loop to rounding, not bit for bit: :func:`rk4_plant_step` lets CasADi fold
-    ``pi_true`` into the SX expression of the plant, which changes the last bit of about one
-    plant evaluation in ten. With sensors the Python loop is used (the sensor model is Python).
+    ``pi_true`` into the SX expression of the plant, which changes the last bit of some plant
+    evaluations (13 % of random states of the 5.1 plant); over 30 s the two loops differ by
+    3e-14 (5.1) and 6e-12 (6-DOF) relative. With sensors the Python loop is used (the sensor
+    model is Python).
 
 Sensors
 -------
