@@ -373,37 +373,94 @@ CM4_MEASURE_FLAGS = (
 )
 
 
+def _cache_dir() -> str | None:
+    """Folder of cached measurements: ``$REGFB_CACHE_DIR``, else ``$XDG_CACHE_HOME/regfb`` or
+    ``~/.cache/regfb``; ``None`` when ``REGFB_NO_CACHE`` is set."""
+    if os.environ.get("REGFB_NO_CACHE"):
+        return None
+    root = os.environ.get("REGFB_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"),
+        "regfb")
+    return os.path.join(root, "cm4")
+
+
 def measure_controller(files: dict[str, bytes], prefix: str) -> dict[str, object]:
     """``.text/.data/.bss`` of the controller's own objects (``<prefix>.c``, ``_core.c``,
     ``_fw.c``) cross-compiled for Cortex-M4, double and float, and the worst stack use of
     ``<prefix>_step`` and ``<prefix>_controller`` (frames along the deepest call chain, from
     ``-fcallgraph-info``; library callees such as ``sinf`` are not included).
 
+    The result is a function of the C sources, the flags and the cross compiler only, so it is
+    cached (see :func:`_cache_dir`) under the SHA-256 of those: a regeneration or
+    ``regfb generate --check`` of unchanged sources does not cross-compile again.
+
     Returns ``{"measured": False, "reason": ...}`` when arm-none-eabi-gcc is not installed.
     """
+    import hashlib
+    import json
     import shutil
-    import tempfile
 
     gcc = cross_tool("gcc")
     if shutil.which(gcc) is None or shutil.which(cross_tool("size")) is None:
         return {"measured": False, "reason": f"{gcc} not installed"}
+    version = _run([gcc, "--version"])
+    h = hashlib.sha256()
+    for part in (version, " ".join(CM4_MEASURE_FLAGS), prefix):
+        h.update(part.encode() + b"\0")
+    for name in sorted(files):
+        if "/" not in name and name.endswith((".c", ".h")):
+            h.update(name.encode() + b"\0" + files[name] + b"\0")
+    folder = _cache_dir()
+    path = os.path.join(folder, h.hexdigest() + ".json") if folder else None
+    if path and os.path.exists(path):
+        try:
+            with open(path, encoding="utf-8") as fh:
+                cached = json.load(fh)
+            if isinstance(cached, dict) and cached.get("measured"):
+                return cached
+        except (OSError, ValueError):
+            pass
+    out = _measure_controller(files, prefix, gcc)
+    if path:
+        try:
+            os.makedirs(folder, exist_ok=True)  # type: ignore[arg-type]
+            tmp = f"{path}.{os.getpid()}.tmp"
+            with open(tmp, "w", encoding="utf-8") as fh:
+                json.dump(out, fh)
+            os.replace(tmp, path)
+        except OSError:
+            pass
+    return out
+
+
+def _measure_controller(files: dict[str, bytes], prefix: str, gcc: str) -> dict[str, object]:
+    import tempfile
+    from concurrent.futures import ThreadPoolExecutor
+
     sources = [f"{prefix}.c", f"{prefix}_core.c", f"{prefix}_fw.c"]
     out: dict[str, object] = {"measured": True, "flags": " ".join(CM4_MEASURE_FLAGS),
                               "compiler": _run([gcc, "-dumpfullversion"]).strip()}
+    precisions = (("double", []), ("float", [f"-D{prefix.upper()}_SINGLE_PRECISION"]))
     with tempfile.TemporaryDirectory(prefix="regfb-cm4-") as tmp:
         for name, data in files.items():
             if "/" not in name and name.endswith((".c", ".h")):
                 with open(os.path.join(tmp, name), "wb") as fh:
                     fh.write(data)
-        for precision, extra in (("double", []), ("float", [f"-D{prefix.upper()}_SINGLE_PRECISION"])):
+        jobs = []
+        objects: dict[str, list[str]] = {}
+        for precision, extra in precisions:
             sub = os.path.join(tmp, precision)
             os.makedirs(sub)
-            objs = []
+            objects[precision] = []
             for src in sources:
                 obj = os.path.join(sub, src[:-2] + ".o")
-                _run([gcc, *CM4_MEASURE_FLAGS, *extra, "-I", tmp, "-c", os.path.join(tmp, src),
-                      "-o", obj])
-                objs.append(obj)
+                jobs.append([gcc, *CM4_MEASURE_FLAGS, *extra, "-I", tmp,
+                             "-c", os.path.join(tmp, src), "-o", obj])
+                objects[precision].append(obj)
+        with ThreadPoolExecutor(max_workers=max(1, min(len(jobs), os.cpu_count() or 1))) as ex:
+            list(ex.map(_run, jobs))
+        for precision, _ in precisions:
+            objs = objects[precision]
             sizes = [parse_size(o) for o in objs]
             ci = [o[:-2] + ".ci" for o in objs]
             stack = {}

@@ -572,3 +572,25 @@ def test_qemu_command_line() -> None:
 
 if __name__ == "__main__":
     print(write_demo(Path(sys.argv[1]).resolve()))
+
+
+def test_measurement_is_cached_by_source_hash(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The second measurement of the same sources reads the cache (no cross compile); a changed
+    source is measured again; the cached result equals a fresh one."""
+    gen = Path(__file__).resolve().parents[1] / "generated" / "paper_5_1_singularity"
+    files = {p.name: p.read_bytes() for p in gen.iterdir() if p.suffix in (".c", ".h")}
+    monkeypatch.setenv("REGFB_CACHE_DIR", str(tmp_path))
+    monkeypatch.delenv("REGFB_NO_CACHE", raising=False)
+    first = fw.measure_controller(files, "regfb_p51")
+    assert first["measured"] and len(list((tmp_path / "cm4").glob("*.json"))) == 1
+    calls = []
+    real = fw._measure_controller
+    monkeypatch.setattr(fw, "_measure_controller", lambda *a: calls.append(a) or real(*a))
+    assert fw.measure_controller(files, "regfb_p51") == first and not calls
+    changed = dict(files)
+    changed["regfb_p51_core.c"] = files["regfb_p51_core.c"] + b"\n/* changed */\n"
+    assert fw.measure_controller(changed, "regfb_p51") == first and len(calls) == 1
+    monkeypatch.setenv("REGFB_NO_CACHE", "1")
+    assert fw.measure_controller(files, "regfb_p51") == first and len(calls) == 2
