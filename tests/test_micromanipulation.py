@@ -212,6 +212,22 @@ def test_wide_region_is_matched_to_the_microscope_field(spec):
     assert max(h(_pinhole(tw, _affine_inverse(tm, x))) for x in wedge) < 0
 
 
+def test_task_region_lies_inside_the_field(spec):
+    """The boundary f_T = 0 of Eq. (27) around x_d(t) on the circle (w = 1): per quadrant a
+    quarter ellipse with semi-axes |x_b - x_d|; inside the field at every t (so no x-feedback
+    outside the field, even for the model's prediction), measured max rho 0.885."""
+    task, ext = spec.features[0].task, spec.features[0].external
+    worst = 0.0
+    for t in np.linspace(0, 10, 41):
+        x_d = np.array([320 + 30 * math.cos(2 * math.pi * t / 10),
+                        240 + 30 * math.sin(2 * math.pi * t / 10)])
+        for a in np.linspace(0, 2 * math.pi, 145):
+            u = np.array([math.cos(a), math.sin(a)])
+            x_b = np.where(u > 0, task.upper, task.lower)
+            worst = max(worst, _rho(ext, x_d + np.abs(x_b - x_d) * u))
+    assert worst < 0.9
+
+
 # ---- the run --------------------------------------------------------------------------------
 def test_starts_outside_the_microscope_view(spec, run):
     p0 = _fk(spec, spec.simulation.q0)
