@@ -84,9 +84,10 @@ regions:
     external:
       # CHOICE the microscope's usable field: the ellipse inscribed in the 640 x 480 sensor
       # (f_E1 <= 0; the tool tip's template must lie inside the image, and the objective's round
-      # field vignettes the corners). Order 2: a rectangle-like order (10, as in Sec. 5.2) makes
-      # the weight band of (A.2) steep along the axes (det(I - J^+AJ) = 1 - dw/dx' u would fall
-      # to ~0 for a 30 px circle) and the task region (27) could not contain the reference region.
+      # field vignettes the corners). Order 2: with a rectangle-like order (10, as in Sec. 5.2)
+      # and the same weight region the band of (A.2) is steep along the axes and
+      # det(I - J^+AJ) = 1 - dw/dx' u falls to -0.09 (regfb lint; 0.44 with order 2), and the
+      # task region (27) only just contains the reference region (f_T up to -0.13; -0.50).
       - center: [320, 240]
         semi_axes: [320, 240]
         order: 2
