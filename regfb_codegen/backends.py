@@ -42,7 +42,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .errors import GenerationError
-from .model import GENERATED_FUNCTIONS, generated_names
+from .model import GENERATED_FUNCTIONS, gains_mode, generated_names
 
 __all__ = ["Backend", "load_backend", "cache_dir", "KINDS"]
 
@@ -264,9 +264,12 @@ def _compiler() -> list[str]:
 
 
 def _compile_library(prefix: str, sources: dict[str, bytes]) -> Path:
-    """Folder in the cache holding ``lib<prefix>.so`` built from ``sources`` (built if needed)."""
+    """Folder in the cache holding ``lib<prefix>.so`` built from ``sources`` (built if needed):
+    every ``.c`` file of ``sources`` (the pure functions, the core and, for a model built by
+    regfb, the firmware interface ``<prefix>_fw.c``)."""
     cc = _compiler()
-    command = [*cc, *_C_FLAGS, "-o", f"lib{prefix}.so", f"{prefix}.c", f"{prefix}_core.c", "-lm"]
+    c_files = sorted(n for n in sources if n.endswith(".c"))
+    command = [*cc, *_C_FLAGS, "-o", f"lib{prefix}.so", *c_files, "-lm"]
     h = hashlib.sha256()
     h.update(repr((command, sys.platform)).encode())
     for name in sorted(sources):
@@ -383,7 +386,7 @@ def load_backend(
     missing = [n for n in GENERATED_FUNCTIONS if n not in model.functions]
     if missing:
         raise GenerationError(f"the model has no function(s) {', '.join(missing)}")
-    sigs = {n: _Sig(model.functions[n], n) for n in generated_names(model.functions)}
+    sigs = {n: _Sig(model.functions[n], n) for n in generated_names(model.functions, gains_mode(model))}
     directory = (
         Path(generated_dir)
         if generated_dir is not None
@@ -413,7 +416,9 @@ def load_backend(
     c_files = r.c_files
     sources = {
         n: c_files[n]
-        for n in (f"{prefix}.c", f"{prefix}.h", f"{prefix}_core.c", f"{prefix}_core.h")
+        for n in (f"{prefix}.c", f"{prefix}.h", f"{prefix}_core.c", f"{prefix}_core.h",
+                  f"{prefix}_fw.c", f"{prefix}_fw.h")
+        if n in c_files
     }
     sources[f"{prefix}_ctypes.py"] = r.ctypes_module
     stale = _stale(directory, sources)

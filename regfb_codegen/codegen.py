@@ -48,7 +48,7 @@ from typing import Any
 import numpy as np
 
 from .errors import GenerationError
-from .model import GENERATED_FUNCTIONS, generated_names
+from .model import GENERATED_FUNCTIONS, gains_mode, generated_names
 
 __all__ = [
     "render",
@@ -80,6 +80,14 @@ _FUNCTION_DOC = {
     "controller": "Control law (54) and adaptation law (55) of the regional feedback controller.",
     "controller_tunable": "The control law (54) and adaptation law (55) with the controller "
     "gains as an input (codegen.gains: runtime).",
+    "controller_measured": "Control law (54) and adaptation law (55) on measured task variables "
+    "(issue 3, Sec. 4): x_meas (and r_meas) replace the model's prediction from q, and a "
+    "feature point that is not visible has zero x-feedback and zero weight factor (A.1), so its "
+    "x_d = x_c (49) and its blocks of A and xd_f (51)-(52) vanish. J_x, J_r and the motion of x "
+    "and r in qdd_r come from the model. With x_meas = x(q), visible = 1 (and r_meas = r(q)) "
+    "this is the controller.",
+    "controller_measured_tunable": "The control law (54) and adaptation law (55) on measured "
+    "task variables with the controller gains as an input (codegen.gains: runtime).",
     "diagnostics": "Diagnostic signals: task position, regional errors, reference velocity, "
     "Lyapunov function, active feedback.",
     "plant": "Forward dynamics of the robot (1): qdd = M(q)^-1 (tau - C(q, qd) qd - g(q)).",
@@ -109,7 +117,15 @@ _ARG_DOC = {
     "det_B": "det(I_n - J_x^+ A J_x), the matrix inverted in (53)",
     "qdd": "joint accelerations d^2q/dt^2 [rad/s^2]",
     "gains": "controller gains k_p, alpha_x, alpha_r, K_s (diagonal), L_d (diagonal)",
+    "x_meas": "measured task variable x, the feature points stacked; the entries of a point "
+    "that is not visible are not read (they may be NaN)",
+    "visible": "visibility of each feature point: 1.0 visible, 0.0 not visible (no x-feedback, "
+    "weight factor 0)",
+    "r_meas": "measured task variable r (no visibility flag: r-feedback must always exist)",
 }
+
+#: Inputs whose description gets the unit of the task variable (``TaskVariable.units``).
+_TASK_UNIT_ARGS = {"x_meas": "x", "r_meas": "r"}
 
 _ARG_ENTRY_NAMES = {
     "theta_hat": "theta_names",
@@ -468,6 +484,65 @@ def _c_double(value: float) -> str:
 
 
 # --------------------------------------------------------------------------------------------
+# firmware structs: one description drives the C declaration, the layout documented in the
+# header and the ctypes Structure of the binding
+
+
+@dataclass(frozen=True)
+class _Field:
+    """One member of a firmware struct: ``real`` (``P_real``) or ``int32`` entries."""
+
+    name: str
+    kind: str  # "real" | "int32"
+    count: int  # 0: a scalar member, else an array of count entries
+    count_macro: str  # the C macro of count ("" for a scalar)
+    doc: tuple[str, ...]  # comment lines
+
+    def c_decl(self, real: str) -> str:
+        ctype = real if self.kind == "real" else "int32_t"
+        return f"{ctype} {self.name}" + (f"[{self.count_macro}];" if self.count else ";")
+
+    def ctypes_type(self) -> str:
+        base = "_D" if self.kind == "real" else "_ct.c_int32"
+        return f"{base} * {self.count}" if self.count else base
+
+
+def _layout(fields: Sequence[_Field], real_size: int) -> tuple[list[tuple[str, int]], int]:
+    """Offsets and size of a struct on an ABI with natural alignment (each member aligned to the
+    size of its scalar type: x86-64, AArch64 and ARM AAPCS, where double is 8-aligned)."""
+    offset, align_max, out = 0, 1, []
+    for f in fields:
+        size = real_size if f.kind == "real" else 4
+        offset = (offset + size - 1) // size * size
+        out.append((f.name, offset))
+        offset += size * max(f.count, 1)
+        align_max = max(align_max, size)
+    return out, (offset + align_max - 1) // align_max * align_max
+
+
+def _struct_context(name: str, fields: Sequence[_Field], real: str) -> dict[str, Any]:
+    decls = [f.c_decl(real) for f in fields]
+    width = max(len(d) for d in decls) + 1
+    lines: list[str] = []
+    for f, d in zip(fields, decls, strict=True):
+        if len(f.doc) == 1 and width + len(f.doc[0]) + 10 <= 100:
+            lines.append(f"{d.ljust(width)}/* {f.doc[0]} */")
+        else:
+            lines.append("/* " + f.doc[0] + ("" if len(f.doc) > 1 else " */"))
+            lines += [" * " + t for t in f.doc[1:-1]]
+            if len(f.doc) > 1:
+                lines.append(" * " + f.doc[-1] + " */")
+            lines.append(d)
+    layout = []
+    for label, size in (("double", 8), ("float", 4)):
+        offs, total = _layout(fields, size)
+        layout.append(f"{label} build: " + ", ".join(f"{n} @{o}" for n, o in offs)
+                      + f"; sizeof {total}")
+    return {"name": name, "lines": lines, "layout": layout,
+            "ctypes_fields": [(f.name, f.ctypes_type()) for f in fields]}
+
+
+# --------------------------------------------------------------------------------------------
 # the renderer
 
 
@@ -501,7 +576,7 @@ class _Renderer:
         if missing:
             raise GenerationError(f"the model has no function(s) {', '.join(missing)}")
         result = []
-        for name in generated_names(funcs):
+        for name in generated_names(funcs, gains_mode(self.model)):
             f = funcs[name]
             prepared = prepare_function(f, f"{self.prefix}_core_{name}")
             args = []
@@ -540,7 +615,10 @@ class _Renderer:
         return result
 
     def _describe(self, func: str, arg: str) -> str:
-        return self.descriptions.get(f"{func}.{arg}", _ARG_DOC.get(arg, arg))
+        text = self.descriptions.get(f"{func}.{arg}", _ARG_DOC.get(arg, arg))
+        tv = getattr(self.model.spec, _TASK_UNIT_ARGS.get(arg, "-"), None)
+        units = getattr(tv, "units", "") if tv is not None else ""
+        return f"{text} [{units}]" if units and f"{func}.{arg}" not in self.descriptions else text
 
     def _entries(self, arg: str, numel: int) -> tuple[str, ...]:
         attr = _ARG_ENTRY_NAMES.get(arg)
@@ -643,12 +721,86 @@ class _Renderer:
         return step_sequence(self.model, FIRMWARE_STEP_VECTORS, spec.simulation.rate_hz,
                              getattr(spec.codegen, "integrator", "euler"))
 
+    def _fw_function(self, name: str) -> _Func:
+        return next(f for f in self.functions if f.name == name)
+
+    def _fw_call(self, name: str) -> str:
+        """The call of the pure function ``name`` in ``<prefix>_step`` (firmware template)."""
+        f = self._fw_function(name)
+        where = {"q": "in->q", "qd": "in->qd", "t": "t", "theta_hat": "state->theta_hat",
+                 "gains": "state->gains", "x_meas": "in->x_meas", "r_meas": "in->r_meas",
+                 "visible": "visible", "tau": "out->tau", "theta_hat_dot": "theta_hat_dot"}
+        args = [where[a.name] + ("[0]" if a.name == "visible" and a.scalar else "")
+                for a in f.inputs + f.outputs]
+        return f"{f.c_name}({', '.join(args)})"
+
+    @property
+    def _has_r_meas(self) -> bool:
+        return "r_meas" in self.model.functions["controller_measured"].name_in()
+
+    def _fw_structs(self) -> dict[str, dict[str, Any]]:
+        """The structs of ``<prefix>_fw.h``: C declarations, documented layout, ctypes fields."""
+        m, P, real = self.model, self.P, f"{self.prefix}_real"
+        spec = m.spec
+        runtime = getattr(spec.codegen, "gains", "constant") == "runtime"
+        gains = _Field("gains", "real", len(m.gain_names), f"{P}_N_GAINS",
+                       (f"k_p, alpha_x, alpha_r, K_s[], L_d[] (see {P}_N_GAINS)",))
+        theta_doc = ("initial estimate theta_hat(0) of the base parameters:",
+                     *[f"  [{k}] {t}" for k, t in enumerate(m.theta_names)])
+        params = [_Field("theta_hat0", "real", m.p, f"{P}_N_THETA", theta_doc),
+                  _Field("period", "real", 0, "", ("control period T [s], > 0",))]
+        params += [gains] if runtime else []
+        xu, ru = spec.x.units or "image units", spec.r.units or "image units"
+        d = m.nx // m.m
+        x_where = ("(one feature point)" if m.m == 1 else
+                   f"feature point i in entries {d}i .. {d}i + {d - 1}")
+        inputs = [
+            _Field("q", "real", m.n, f"{P}_N_JOINTS", ("joint angles [rad]",)),
+            _Field("qd", "real", m.n, f"{P}_N_JOINTS", ("joint velocities [rad/s]",)),
+            _Field("measured", "int32", 0, "", (
+                "0 (the default of a zero-initialised struct): the controller uses the model's",
+                "  prediction x(q)" + (", r(q)" if self._has_r_meas else "")
+                + " from q and reads none of the fields below;",
+                "1: it uses x_meas and visible" + (" and r_meas" if self._has_r_meas else "")
+                + f" ({self._fw_function('controller_measured').c_name});",
+                "any other value: step returns -2 and changes nothing.")),
+            _Field("visible", "int32", m.m, f"{P}_N_FEATURES", (
+                "per feature point, read when measured = 1: 1 visible, 0 not visible (its",
+                "  x-feedback and weight factor are zero, its x_meas entries are not read and",
+                "  may be NaN); any other value: step returns -2 and changes nothing.")),
+            _Field("x_meas", "real", m.nx, f"{P}_N_X", (
+                f"measured x [{xu}] {x_where}, read when measured = 1",)),
+        ]
+        if self._has_r_meas:
+            inputs.append(_Field("r_meas", "real", m.nr, f"{P}_N_R", (
+                f"measured r [{ru}], read when measured = 1 (r has no visibility flag:",
+                "  the reaching feedback must always exist)")))
+        outputs = [
+            _Field("tau", "real", m.n, f"{P}_N_JOINTS",
+                   ("joint torques to apply until the next step [N m]",)),
+            _Field("theta_hat", "real", m.p, f"{P}_N_THETA",
+                   ("theta_hat after this step's update",)),
+        ]
+        state = [
+            _Field("theta_hat", "real", m.p, f"{P}_N_THETA", ("current estimate theta_hat_k",)),
+            _Field("theta_hat_dot_prev", "real", m.p, f"{P}_N_THETA",
+                   ("d theta_hat/dt of the previous step",)),
+            _Field("period", "real", 0, "", ("T [s]",)),
+            _Field("steps", "int32", 0, "", ("k, steps taken since init",)),
+        ]
+        state += [_Field("gains", "real", len(m.gain_names), f"{P}_N_GAINS",
+                         ("copy of params.gains",))] if runtime else []
+        return {k: _struct_context(f"{self.prefix}_{k}", v, real)
+                for k, v in (("params", params), ("inputs", inputs), ("outputs", outputs),
+                             ("state", state))}
+
     def _firmware(self) -> dict[str, Any]:
         """Context of the firmware interface, the golden-vector tests and the example loop."""
         model = self.model
         spec = model.spec
         cg = spec.codegen
         sim = spec.simulation
+        runtime = getattr(cg, "gains", "constant") == "runtime"
         period = 1.0 / sim.rate_hz
         traj_period = spec.features[0].trajectory.period
         checks = dict(getattr(sim, "checks", ()) or ())
@@ -668,7 +820,16 @@ class _Renderer:
                          "count_macro": f"{self.P}_VEC_{fname.upper()}_COUNT",
                          "inputs": ins, "outputs": outs, "call_args": ", ".join(args)})
         return {
-            "runtime": getattr(cg, "gains", "constant") == "runtime",
+            "runtime": runtime,
+            "structs": self._fw_structs(),
+            "predicted_call": self._fw_call("controller_tunable" if runtime else "controller"),
+            "measured_call": self._fw_call("controller_measured_tunable" if runtime
+                                           else "controller_measured"),
+            "measured_c_name": self._fw_function("controller_measured_tunable" if runtime
+                                                 else "controller_measured").c_name,
+            "has_r_meas": self._has_r_meas,
+            "x_units": spec.x.units or "image units",
+            "feature_dim": model.nx // model.m,
             "integrator": getattr(cg, "integrator", "euler"),
             "integrator_doc": "theta_hat += T/2 (dtheta_k + dtheta_{k-1}), Euler at the first step"
             if getattr(cg, "integrator", "euler") == "trapezoidal" else "theta_hat += T dtheta_k",
@@ -698,7 +859,7 @@ class _Renderer:
     @cached_property
     def vectors_header(self) -> bytes:
         """``test/<prefix>_vectors.h``: the golden vectors as C arrays (double, round-trip)."""
-        from .vectors import c_array
+        from .vectors import c_array, c_int_array
 
         P, pre = self.P, self.prefix
         parts = [_comment_c(self.header), f"#ifndef {P}_VECTORS_H\n#define {P}_VECTORS_H\n",
@@ -719,7 +880,12 @@ class _Renderer:
                 parts.append(f"static const double {pre}_vec_{fn}_scale_{n} = {scale!r};\n")
         st = self._step_vectors
         parts.append(f"#define {P}_VEC_STEP_COUNT {st['q'].shape[0]}\n")
-        for key in ("q", "qd", "tau", "theta_hat"):
+        parts.append("/* step k: measured 0 = the model's prediction (x_meas, r_meas hold decoys, "
+                     "visible the invalid 2), 1 = x_meas, visible (, r_meas) */\n")
+        for key in ("measured", "visible"):
+            parts.append(c_int_array(f"{pre}_vec_step_{key}", st[key]))
+        for key in ("q", "qd", "x_meas", *(["r_meas"] if "r_meas" in st else []), "tau",
+                    "theta_hat"):
             parts.append(c_array(f"{pre}_vec_step_{key}", st[key]))
         for key in ("tau", "theta_hat"):
             scale = float(np.abs(st[key]).max())
@@ -903,9 +1069,41 @@ class _Renderer:
             )
             for f in self.functions
         }
+        fw: dict[str, Any] = {}
+        fw_names: list[str] = []
+        if self.is_regfb_model:
+            m = self.model
+            structs = self._fw_structs()
+            fw = {
+                "structs": [
+                    {"cls": cls, "c_name": structs[key]["name"],
+                     "fields": structs[key]["ctypes_fields"]}
+                    for cls, key in (("Params", "params"), ("Inputs", "inputs"),
+                                     ("Outputs", "outputs"), ("State", "state"))
+                ],
+                "prefix": self.prefix,
+                "init": f"{self.prefix}_init",
+                "step": f"{self.prefix}_step",
+                "theta_hat0": _py_literal(tuple(float(v) for v in m.theta_hat0)),
+                "period": repr(1.0 / float(m.spec.simulation.rate_hz)),
+                "gains": _py_literal(tuple(float(g) for g in m.gains)),
+                "runtime": getattr(m.spec.codegen, "gains", "constant") == "runtime",
+                "has_r_meas": self._has_r_meas,
+                "n_features": m.m,
+            }
+            doc += "\n".join([
+                "",
+                "",
+                f"The firmware interface of ``{self.prefix}_fw.h`` (in the library when it is built with",
+                f"``{self.prefix}_fw.c``, as the generated Makefile does): the ctypes Structures",
+                ":class:`Params`, :class:`State`, :class:`Inputs`, :class:`Outputs` mirror its structs",
+                "(double build), and ``Library.init`` / ``Library.step`` call it.",
+            ])
+            fw_names = ["Params", "State", "Inputs", "Outputs", "PERIOD", "GAINS", "THETA_HAT0"]
         ctx = {
             **self._py_common(),
             "module_docstring": _indent_docstring(doc, ""),
+            "fw": fw,
             "all_names": _py_literal_list(
                 [
                     "SPEC_NAME",
@@ -919,6 +1117,7 @@ class _Renderer:
                     "find_library",
                     "load",
                 ]
+                + fw_names
                 + names
             ),
             "library_name": json.dumps(f"lib{self.prefix}.so"),

@@ -266,6 +266,15 @@ def build(spec: Spec, *, dh_formulation: str | None = None) -> Model:
     def measured(*exprs: ca.SX) -> list[ca.SX]:
         return list(exprs) if r_measured else ca.substitute(list(exprs), [rs], [r_q])
 
+    # the controller functions read an invisible feature point's x_meas nowhere: it is replaced by
+    # x_c (strictly inside the task region, Eq. 27) through if_else_zero, so a camera that lost
+    # the point may report anything there, NaN included. The value is the same either way: with
+    # visible = 0 the point's w, dw/dx, A, xd_f and Delta epsilon_x vanish (Eqs. 41, 51-52).
+    x_safe = ca.if_else(vis_full > 0, xs, x_c)
+
+    def measured_ctl(*exprs: ca.SX) -> list[ca.SX]:
+        return ca.substitute(measured(*exprs), [xs], [x_safe])
+
     qd_r_s, qdd_r_s, s_s, v_s, tau_s, th_dot_s = law(kp, ax, ar, Ks, Ld)
     qd_r, qdd_r, s, v, tau, th_dot = predicted(qd_r_s, qdd_r_s, s_s, v_s, tau_s, th_dot_s)
     f_qd_ref = ca.Function("qd_ref", [q, t], [qd_r], ["q", "t"], ["qd_r"])
@@ -275,7 +284,7 @@ def build(spec: Spec, *, dh_formulation: str | None = None) -> Model:
         ["tau", "theta_hat_dot"],
     )
     f_ctl_meas = ca.Function(
-        "controller_measured", meas_in, measured(tau_s, th_dot_s), meas_names,
+        "controller_measured", meas_in, measured_ctl(tau_s, th_dot_s), meas_names,
         ["tau", "theta_hat_dot"],
     )
     # the same law with the controller gains as an input (codegen.gains: runtime)
@@ -287,6 +296,11 @@ def build(spec: Spec, *, dh_formulation: str | None = None) -> Model:
     f_ctl_tunable = ca.Function(
         "controller_tunable", [q, qd, t, th_hat, gains_sym], predicted(tau_g, th_dot_g),
         ["q", "qd", "t", "theta_hat", "gains"], ["tau", "theta_hat_dot"],
+    )
+    # ... and on measured task variables (the firmware step with a measurement, runtime gains)
+    f_ctl_meas_tunable = ca.Function(
+        "controller_measured_tunable", [*meas_in, gains_sym], measured_ctl(tau_g, th_dot_g),
+        [*meas_names, "gains"], ["tau", "theta_hat_dot"],
     )
     gains_value = (kp, ax, ar, *[float(Ks[i, i]) for i in range(n)],
                    *[float(Ld[i, i]) for i in range(p)])
@@ -328,7 +342,7 @@ def build(spec: Spec, *, dh_formulation: str | None = None) -> Model:
         f.name(): f
         for f in (f_ctl, f_diag, f_plant, f_kin, f_pot_r, f_pot_x, f_weight, f_desired,
                   f_qd_ref, f_qdd_ref, f_reg, f_dyn, f_lyap, f_ctl_tunable, f_ctl_meas,
-                  f_diag_meas)
+                  f_ctl_meas_tunable, f_diag_meas)
     }
 
     std = dh_standard_parameters if spatial else standard_parameters

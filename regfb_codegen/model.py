@@ -30,6 +30,10 @@ controller_    q[n], qd[n], t[1], theta_hat[p],       tau[n], theta_hat_dot[p]  
 tunable        gains[3+n+p]                                                     gains as an input
 controller_    q[n], qd[n], t[1], theta_hat[p],       tau[n], theta_hat_dot[p]  (54), (55) on measured
 measured       x_meas[nx], visible[m] (, r_meas[nr])                            task variables
+controller_    as controller_measured, then           tau[n], theta_hat_dot[p]  the measured law with
+measured_      gains[3+n+p]                                                     the gains as an input
+tunable                                                                         (generated only with
+                                                                                codegen.gains: runtime)
 diagnostics_   q, qd, t, theta_hat, theta, x_meas,    as diagnostics            (not generated)
 measured       visible (, r_meas)
 ============== ===================================== =============================================
@@ -38,7 +42,10 @@ measured       visible (, r_meas)
 the model's prediction from q, and a visibility flag per feature point (1.0 visible, 0.0 not):
 where a feature point is not visible its x-feedback and weight are zero (so its x_d = x_c,
 A = 0, xd_f = 0). ``J_x``, ``J_r`` and the motion of x and r in ``qdd_r`` come from the model.
-With ``x_meas = x(q)``, ``visible = 1`` (and ``r_meas = r(q)``) it equals ``controller``.
+With ``x_meas = x(q)``, ``visible = 1`` (and ``r_meas = r(q)``) it equals ``controller``. The
+``x_meas`` entries of an invisible feature point are not read (they may be NaN): the controller
+functions use ``x_c`` there, which gives the same value (``diagnostics_measured`` reports the
+``x_meas`` it was given).
 
 ``Vdot`` is the right side of (59): ``-s' K_s s - k_p |alpha_x J_x' de_x + alpha_r J_r' de_r|^2``.
 ``r_active`` / ``x_active`` are 1.0 where the r- / x-feedback term is non-zero, else 0.0.
@@ -56,20 +63,44 @@ if TYPE_CHECKING:  # pragma: no cover
 
     from .spec import Spec
 
-__all__ = ["Model", "GENERATED_FUNCTIONS", "OPTIONAL_GENERATED_FUNCTIONS", "generated_names"]
+__all__ = ["Model", "GENERATED_FUNCTIONS", "OPTIONAL_GENERATED_FUNCTIONS", "RUNTIME_GAINS_FUNCTIONS",
+           "generated_names", "gains_mode"]
 
 #: The functions written to C and Python by the code generator (required).
 GENERATED_FUNCTIONS: tuple[str, ...] = ("controller", "diagnostics", "plant")
 #: Generated as well when the model has them (every model built by regfb does).
 OPTIONAL_GENERATED_FUNCTIONS: tuple[str, ...] = ("controller_tunable", "controller_measured")
+#: Generated when the model has them and the spec asks for runtime gains (``codegen.gains``).
+RUNTIME_GAINS_FUNCTIONS: tuple[str, ...] = ("controller_measured_tunable",)
 
 
-def generated_names(functions: Mapping[str, object]) -> tuple[str, ...]:
-    """Names of the functions to generate, in output order: the required ones and the optional
-    ones present in ``functions``."""
-    order = ("controller", "controller_tunable", "controller_measured", "diagnostics", "plant")
-    present = set(GENERATED_FUNCTIONS) | {n for n in OPTIONAL_GENERATED_FUNCTIONS if n in functions}
+def generated_names(functions: Mapping[str, object], gains: str = "constant") -> tuple[str, ...]:
+    """Names of the functions to generate, in output order.
+
+    Parameters
+    ----------
+    functions : Mapping
+        The model's functions.
+    gains : {"constant", "runtime"}
+        The spec's ``codegen.gains``; with ``"runtime"`` the functions of
+        :data:`RUNTIME_GAINS_FUNCTIONS` present in ``functions`` are generated too.
+
+    Returns
+    -------
+    tuple of str
+        The required functions and the optional ones present in ``functions``.
+    """
+    order = ("controller", "controller_tunable", "controller_measured",
+             "controller_measured_tunable", "diagnostics", "plant")
+    optional = OPTIONAL_GENERATED_FUNCTIONS + (RUNTIME_GAINS_FUNCTIONS if gains == "runtime" else ())
+    present = set(GENERATED_FUNCTIONS) | {n for n in optional if n in functions}
     return tuple(n for n in order if n in present)
+
+
+def gains_mode(model: object) -> str:
+    """The spec's ``codegen.gains`` of ``model`` (``"constant"`` when it has none)."""
+    spec = getattr(model, "spec", None)
+    return str(getattr(getattr(spec, "codegen", None), "gains", "constant") or "constant")
 
 
 @dataclass(frozen=True)

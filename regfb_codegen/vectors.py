@@ -10,8 +10,9 @@ The vectors are computed from the CasADi functions (the reference) at
 
 States where ``|det(I - J_x^+ A J_x)| < 0.05`` are left out: Eq. (53) is near-singular there
 (q̇_r unbounded, see the README), so the values say nothing about the generated code. Plus a
-firmware step sequence (``init`` then ``step`` at the control rate) computed in Python with
-the same update of theta_hat as the generated ``step``.
+firmware step sequence (``init`` then ``step`` at the control rate, with and without measured
+task variables, see :func:`step_sequence`) computed in Python with the same update of theta_hat
+as the generated ``step``.
 """
 
 from __future__ import annotations
@@ -26,7 +27,8 @@ from .model import Model
 from .spec import JointRegion
 from .testing import sample_inputs, singular_configurations
 
-__all__ = ["VectorSet", "boundary_configurations", "golden_vectors", "step_sequence", "c_array"]
+__all__ = ["VectorSet", "boundary_configurations", "golden_vectors", "step_sequence", "c_array",
+           "c_int_array", "STEP_PATTERN"]
 
 
 @dataclass(frozen=True)
@@ -169,36 +171,115 @@ def golden_vectors(model: Model, functions: Sequence[str], random_count: int = 2
     return sets
 
 
+def _reach(model: Model, target: np.ndarray, q_start: np.ndarray, iterations: int = 400) -> np.ndarray:
+    """Joint angles with x(q) = target, by damped least squares from ``q_start`` (steps of at
+    most 0.1 rad, so the solution is the one reached continuously from the start)."""
+    kin = model.functions["kinematics"]
+    q = np.array(q_start, dtype=float)
+    for _ in range(iterations):
+        x, jx = (np.array(v) for v in kin(q)[:2])
+        e = target - x.ravel()
+        if np.linalg.norm(e) < 1e-10:
+            break
+        dq = jx.T @ np.linalg.solve(jx @ jx.T + 1e-4 * np.eye(model.nx), e)
+        q = q + dq * min(1.0, 0.1 / max(float(np.abs(dq).max()), 1e-300))
+    return q
+
+
+#: The measurement of step k of the firmware sequence, by k % 5 (see :func:`step_sequence`).
+STEP_PATTERN = ("prediction", "visible", "visible", "alternating", "invisible")
+
+
 def step_sequence(model: Model, steps: int, rate_hz: float, integrator: str,
                   seed: int = 5) -> dict[str, np.ndarray]:
-    """A firmware step sequence: inputs (q, qd) per step and the expected tau and theta_hat.
+    """A firmware step sequence: inputs per step and the expected tau and theta_hat.
 
-    ``theta_hat`` starts at theta(0); at step k the controller is evaluated at ``t_k = k T`` and
-    theta_hat is advanced by explicit Euler, ``th += T dth_k``, or the trapezoidal rule,
-    ``th += T/2 (dth_k + dth_{k-1})`` (Euler at the first step).
+    The joint angles move from ``simulation.q0`` to a configuration with x on the nominal
+    desired point x_c + x_v(0) (smoothstep, plus a small wiggle and noise), so the sequence
+    crosses the regimes of the law: r-feedback, x-feedback outside the weight region, the weight
+    band and w = 1 (on the 5.1 and 6-DOF specs). Step k passes, by ``k % 5``
+    (:data:`STEP_PATTERN`): no measurement (``measured = 0``: the model's prediction; the
+    ``x_meas`` / ``r_meas`` entries then hold decoys 0.1 * scale off and ``visible`` the invalid
+    flag 2, which the step must not read); x (and r) measured with white noise of 1e-4 of the scale (the largest |x_k|, |r_k|
+    along the path), every feature point visible (twice); the same with feature point i not
+    visible when ``(k // 5 + i)`` is odd; the same with no point visible. An invisible point's
+    ``x_meas`` entries hold decoys 0.3 * scale off.
+
+    ``theta_hat`` starts at theta(0); at step k the controller (``controller`` or
+    ``controller_measured`` of the symbolic model, at the spec's gains) is evaluated at
+    ``t_k = k T`` and theta_hat is advanced by explicit Euler, ``th += T dth_k``, or the
+    trapezoidal rule, ``th += T/2 (dth_k + dth_{k-1})`` (Euler at the first step).
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        ``q``, ``qd`` (steps, n); ``measured`` (steps, 1) and ``visible`` (steps, m) as 0/1;
+        ``x_meas`` (steps, nx); ``r_meas`` (steps, nr) when ``controller_measured`` takes it;
+        the expected ``tau`` (steps, n) and ``theta_hat`` (steps, p) after the step.
     """
     rng = np.random.default_rng(seed)
     T = 1.0 / rate_hz
-    ctl = model.functions["controller"]
-    q = np.array(model.spec.simulation.q0, dtype=float)
-    qs, qds, taus, ths = [], [], [], []
+    fns = model.functions
+    ctl, meas = fns["controller"], fns["controller_measured"]
+    with_r = "r_meas" in meas.name_in()
+    n, m = model.n, model.m
+    dims = model.nx // m
+    q0 = np.array(model.spec.simulation.q0, dtype=float)
+    goal = _reach(model, np.array(fns["desired"](np.zeros(model.nx), 0.0)[1]).ravel(), q0)
+    u = np.linspace(0.0, 1.0, steps)
+    path = q0 + np.outer(u * u * (3 - 2 * u), goal - q0)
+    kin = fns["kinematics"].map(steps)
+    x_all, _, r_all, _ = (np.array(v).T for v in kin(path.T))
+    x_scale = np.maximum(np.abs(x_all).max(axis=0), 1e-9)
+    r_scale = np.maximum(np.abs(r_all).max(axis=0), 1e-9)
+    out: dict[str, list[np.ndarray]] = {k: [] for k in (
+        "q", "qd", "measured", "visible", "x_meas", "r_meas", "tau", "theta_hat")}
     th = np.array(model.theta_hat0, dtype=float)
     prev = None
     for k in range(steps):
-        qk = q + 0.05 * np.sin(0.3 * k + np.arange(model.n)) + 1e-3 * rng.standard_normal(model.n)
-        qdk = 0.2 * np.cos(0.2 * k + np.arange(model.n))
-        tau, dth = (np.array(v).ravel() for v in ctl(qk, qdk, k * T, th))
+        qk = path[k] + 0.02 * np.sin(0.3 * k + np.arange(n)) + 1e-3 * rng.standard_normal(n)
+        qdk = 0.2 * np.cos(0.2 * k + np.arange(n))
+        x, _, r, _ = (np.array(v).ravel() for v in fns["kinematics"](qk))
+        kind = STEP_PATTERN[k % len(STEP_PATTERN)]
+        if kind == "prediction":
+            vis = np.full(m, 2.0)  # not a valid flag: the step must not read it
+        elif kind == "visible":
+            vis = np.ones(m)
+        elif kind == "alternating":
+            vis = np.array([float((k // 5 + i) % 2 == 0) for i in range(m)])
+        else:
+            vis = np.zeros(m)
+        x_meas = x + 1e-4 * x_scale * rng.standard_normal(model.nx)
+        r_meas = r + 1e-4 * r_scale * rng.standard_normal(model.nr)
+        hidden = np.repeat(vis == 0.0, dims)
+        x_meas[hidden] = x[hidden] + 0.3 * x_scale[hidden]
+        if kind == "prediction":
+            x_meas, r_meas = x + 0.1 * x_scale, r + 0.1 * r_scale
+            tau, dth = (np.array(v).ravel() for v in ctl(qk, qdk, k * T, th))
+        else:
+            args = [qk, qdk, k * T, th, x_meas, vis] + ([r_meas] if with_r else [])
+            tau, dth = (np.array(v).ravel() for v in meas(*args))
         if integrator == "trapezoidal" and prev is not None:
             th = th + 0.5 * T * (dth + prev)
         else:
             th = th + T * dth
         prev = dth
-        qs.append(qk)
-        qds.append(qdk)
-        taus.append(tau)
-        ths.append(th.copy())
-    return {"q": np.array(qs), "qd": np.array(qds), "tau": np.array(taus),
-            "theta_hat": np.array(ths)}
+        for key, val in (("q", qk), ("qd", qdk), ("measured", [float(kind != "prediction")]),
+                         ("visible", vis), ("x_meas", x_meas), ("r_meas", r_meas), ("tau", tau),
+                         ("theta_hat", th.copy())):
+            out[key].append(np.asarray(val, dtype=float))
+    result = {k: np.array(v) for k, v in out.items()}
+    if not with_r:
+        del result["r_meas"]
+    return result
+
+
+def c_int_array(name: str, values: np.ndarray) -> str:
+    """``static const int32_t name[count][size] = {...};`` of integer-valued entries."""
+    values = np.atleast_2d(np.asarray(values))
+    rows = ["  {" + ", ".join(str(int(v)) for v in row) + "}" for row in values]
+    return (f"static const int32_t {name}[{values.shape[0]}][{values.shape[1]}] = {{\n"
+            + ",\n".join(rows) + "\n};\n")
 
 
 def c_array(name: str, values: np.ndarray) -> str:

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .model import Model, generated_names
+from .model import Model, gains_mode, generated_names
 from .testing import (
     Comparison,
     casadi_callable,
@@ -168,7 +168,7 @@ def verify(
     qs = singular_configurations(model)
     for kind in backends:
         be = load_backend(model, kind, generated_dir)
-        for fname in generated_names(model.functions):
+        for fname in generated_names(model.functions, gains_mode(model)):
             rep.generated[f"{kind}.{fname}"] = compare_with_symbolic(model, be, fname, samples, seed)
         for fname in ("controller", "diagnostics"):
             inputs = sample_inputs(model, fname, len(qs), seed + 1, q=qs)
