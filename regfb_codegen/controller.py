@@ -324,7 +324,7 @@ def build(spec: Spec, *, dh_formulation: str | None = None) -> Model:
     if spatial:
         det_B = ca.det(B_small) if nx <= 3 else ca.SX(float("nan"))
     else:
-        det_B = ca.det(B) if n <= 3 else ca.SX(float("nan"))
+        det_B = ca.det(B) if n <= 4 else ca.SX(float("nan"))
     diag_out = [xs, xd_v, xdn_v, w_v, dex_v, der_v, s_s, qd_r_s, V_s, Vdot_s, r_act, x_act, det_B]
     diag_names = ["x", "x_d", "x_d_nominal", "w", "de_x", "de_r", "s", "qd_r", "V", "Vdot",
                   "r_active", "x_active", "det_B"]
