@@ -44,7 +44,10 @@ def test_make_test_double_is_exact(folder):
     errs = _errors(out)
     assert "PASSED" in out and len(errs) >= 20
     assert max(errs.values()) <= 1e-12
-    assert {"controller.tau", "step.tau", "step.theta_hat", "plant.qdd"} <= set(errs)
+    assert {"controller.tau", "controller_measured.tau", "step.tau", "step.measured.tau",
+            "step.theta_hat", "plant.qdd"} <= set(errs)
+    assert "200 steps, 160 with measurements, 60 invisible feature points" in out
+    assert "ok   step.flags" in out
 
 
 def test_make_test_float_within_documented_bound(folder):
@@ -56,8 +59,11 @@ def test_make_test_float_within_documented_bound(folder):
 
 
 def test_fenv_traps_never_fire(folder):
+    """Also with measurements: x(q) with every point visible, and NaN x_meas with none visible
+    (see test/test_fenv.c), for each random and singular state."""
     out = make(folder, "test-fenv")
     assert "100000 random states without a trap" in out and "singular configurations" in out
+    assert "x_meas[i] = (regfb_p51_real)NAN;" in (folder / "test" / "test_fenv.c").read_text()
 
 
 def test_sanitizers_clean(folder):
@@ -105,7 +111,7 @@ def test_cmake_add_subdirectory(folder, tmp_path):
     (app / "main.c").write_text(
         '#include "regfb_p51_fw.h"\n#include <stdio.h>\n'
         "int main(void) { regfb_p51_params p = REGFB_P51_PARAMS_DEFAULT; regfb_p51_state s;\n"
-        "  regfb_p51_inputs in = {{1.6, 0.03}, {0.0, 0.0}}; regfb_p51_outputs out;\n"
+        "  regfb_p51_inputs in = {.q = {1.6, 0.03}}; regfb_p51_outputs out;\n"
         "  if (regfb_p51_init(&s, &p) || regfb_p51_step(&s, &in, &out)) return 1;\n"
         '  printf("%g %g\\n", out.tau[0], out.tau[1]); return 0; }\n')
     (app / "CMakeLists.txt").write_text(
@@ -144,9 +150,12 @@ def test_runtime_gains_and_trapezoidal_variant(tmp_path):
     assert p.returncode == 0, p.stderr
     header = (out / "regfb_p51_fw.h").read_text()
     assert "gains[REGFB_P51_N_GAINS]" in header and "trapezoidal" in header
-    assert "regfb_p51_controller_tunable(" in (out / "regfb_p51_fw.c").read_text()
+    fw_c = (out / "regfb_p51_fw.c").read_text()
+    assert "regfb_p51_controller_tunable(" in fw_c
+    assert "regfb_p51_controller_measured_tunable(" in fw_c  # the step with a measurement
     errs = _errors(make(out, "test"))
     assert errs["step.theta_hat"] == 0.0 and errs["step.tau"] == 0.0
+    assert errs["step.measured.tau"] == 0.0 and errs["controller_measured_tunable.tau"] == 0.0
     make(out, "test-float")
 
 

@@ -32,7 +32,7 @@ def test_generated_code_equals_symbolic_over_10000_states(model):
     rep = verify(model, samples=10_000, generated_dir=GEN, fd_samples=200)
     assert rep.passed, "\n".join(rep.lines())
     for kind in ("python", "c"):
-        for fname in ("controller", "diagnostics", "plant"):
+        for fname in ("controller", "controller_measured", "diagnostics", "plant"):
             c = rep.generated[f"{kind}.{fname}"]
             assert c.samples == 10_000 and c.nonfinite == 0 and c.worst <= GENERATED_TOL
         for fname in ("controller", "diagnostics"):
