@@ -117,11 +117,9 @@ _ARG_DOC = {
     "det_B": "det(I_n - J_x^+ A J_x), the matrix inverted in (53)",
     "qdd": "joint accelerations d^2q/dt^2 [rad/s^2]",
     "gains": "controller gains k_p, alpha_x, alpha_r, K_s (diagonal), L_d (diagonal)",
-    "x_meas": "measured task variable x, the feature points stacked; the entries of a point "
-    "that is not visible are not read (they may be NaN)",
-    "visible": "visibility of each feature point: 1.0 visible, 0.0 not visible (no x-feedback, "
-    "weight factor 0)",
-    "r_meas": "measured task variable r (no visibility flag: r-feedback must always exist)",
+    "x_meas": "measured x, points stacked (a hidden point's entries are not read, may be NaN)",
+    "visible": "per feature point 1.0 visible, 0.0 hidden (no x-feedback, weight factor 0)",
+    "r_meas": "measured r (no visibility flag: r-feedback must always exist)",
 }
 
 #: Inputs whose description gets the unit of the task variable (``TaskVariable.units``).

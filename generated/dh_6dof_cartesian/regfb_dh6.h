@@ -287,8 +287,8 @@ int32_t regfb_dh6_controller_tunable(
  *                        [33] IOxy6
  *                        [34] IOxz6
  *                        [35] IOyz6
- *   x_meas[3]          measured task variable x, the feature points stacked; the entries of a point that is not visible are not read (they may be NaN) [m]
- *   visible            visibility of each feature point: 1.0 visible, 0.0 not visible (no x-feedback, weight factor 0)
+ *   x_meas[3]          measured x, points stacked (a hidden point's entries are not read, may be NaN) [m]
+ *   visible            per feature point 1.0 visible, 0.0 hidden (no x-feedback, weight factor 0)
  * Outputs (written):
  *   tau[6]             joint torques tau [N m]
  *   theta_hat_dot[36]  adaptation law (55): d theta_hat / dt

@@ -155,8 +155,8 @@ int32_t regfb_p51_controller_tunable(
  *                       [1] m2*cx2
  *                       [2] m2*cy2
  *                       [3] IO2
- *   x_meas[2]         measured task variable x, the feature points stacked; the entries of a point that is not visible are not read (they may be NaN) [m]
- *   visible           visibility of each feature point: 1.0 visible, 0.0 not visible (no x-feedback, weight factor 0)
+ *   x_meas[2]         measured x, points stacked (a hidden point's entries are not read, may be NaN) [m]
+ *   visible           per feature point 1.0 visible, 0.0 hidden (no x-feedback, weight factor 0)
  * Outputs (written):
  *   tau[2]            joint torques tau [N m]
  *   theta_hat_dot[4]  adaptation law (55): d theta_hat / dt

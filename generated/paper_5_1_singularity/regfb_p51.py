@@ -5356,9 +5356,9 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible):
         [2] m2*cy2
         [3] IO2
     x_meas : sequence of 2 float
-        measured task variable x, the feature points stacked; the entries of a point that is not visible are not read (they may be NaN) [m].
+        measured x, points stacked (a hidden point's entries are not read, may be NaN) [m].
     visible : float
-        visibility of each feature point: 1.0 visible, 0.0 not visible (no x-feedback, weight factor 0).
+        per feature point 1.0 visible, 0.0 hidden (no x-feedback, weight factor 0).
 
     Returns
     -------
