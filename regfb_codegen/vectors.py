@@ -7,6 +7,9 @@ The vectors are computed from the CasADi functions (the reference) at
 - region-boundary states: joint angles on the boundary of every joint region (Eqs. 7-8), tip
   positions on every x-region, reference-region and weight-region boundary (planar 2-link arms,
   by inverse kinematics), and the tip exactly on x_d (where the task boundary switches, Eq. 27),
+- region states for any robot and task variable (:func:`region_configurations`): each feature
+  point inside, on and across the bands of its x-regions, by damped Gauss-Newton inverse
+  kinematics (a small field of view such as a microscope's is otherwise never sampled),
 
 States where ``|det(I - J_x^+ A J_x)| < 0.05`` are left out: Eq. (53) is near-singular there
 (q̇_r unbounded, see the README), so the values say nothing about the generated code. Plus a
@@ -26,7 +29,8 @@ from .model import Model
 from .spec import JointRegion
 from .testing import sample_inputs, singular_configurations
 
-__all__ = ["VectorSet", "boundary_configurations", "golden_vectors", "step_sequence", "c_array"]
+__all__ = ["VectorSet", "boundary_configurations", "region_configurations", "golden_vectors",
+           "step_sequence", "c_array"]
 
 
 @dataclass(frozen=True)
@@ -86,12 +90,70 @@ def boundary_configurations(model: Model, per_boundary: int = 4, seed: int = 2) 
     return np.array(out).reshape(-1, n)
 
 
+def _ik(model: Model, rows: slice, target: np.ndarray, rng: np.random.Generator,
+        tries: int = 6, iters: int = 60) -> np.ndarray | None:
+    """A configuration with ``x(q)[rows] = target`` by damped Gauss-Newton on the model's
+    kinematics from random starts (``None`` if none converges to 1e-10 relative)."""
+    kin = model.functions["kinematics"]
+    n = model.n
+    scale = 1.0 + float(np.abs(target).max())
+    for _ in range(tries):
+        q = rng.uniform(-np.pi, np.pi, n)
+        lam = 1e-3
+        for _ in range(iters):
+            x, J = (np.array(v) for v in kin(q)[:2])
+            e = x.ravel()[rows] - target
+            if np.abs(e).max() < 1e-10 * scale:
+                return q
+            Jb = J[rows, :]
+            dq = np.linalg.solve(Jb.T @ Jb + lam * np.eye(n), -Jb.T @ e)
+            q = q + dq
+        x = np.array(kin(q)[0]).ravel()
+        if np.all(np.isfinite(x)) and np.abs(x[rows] - target).max() < 1e-10 * scale:
+            return q
+    return None
+
+
+def _unit_superellipse(dim: int, order: int, rng: np.random.Generator) -> np.ndarray:
+    d = rng.standard_normal(dim)
+    return d / (np.sum(np.abs(d) ** order) ** (1.0 / order))
+
+
+def region_configurations(model: Model, per_level: int = 3, seed: int = 3) -> np.ndarray:
+    """Configurations that put each feature point inside and on the bands of its x-regions,
+    found by inverse kinematics (any robot and task variable): inside the reference region, on
+    its boundary (Eq. 34/37), across the weight band (A.2/A.3) and on the region's boundary
+    (Eq. 22/23). Random states rarely land in a small field of view (a microscope)."""
+    rng = np.random.default_rng(seed)
+    blocks = np.cumsum([0] + [len(ft.external.center) for ft in model.spec.features])
+    out: list[np.ndarray] = []
+    for i, ft in enumerate(model.spec.features):
+        rows = slice(int(blocks[i]), int(blocks[i + 1]))
+        e = ft.external
+        a, c = np.asarray(e.semi_axes), np.asarray(e.weight.semi_axes)
+        wk = e.weight.kappa
+        levels = [(e.center, a, 0.3 * e.kappa), (e.center, a, e.kappa), (e.center, a, 1.0),
+                  (e.center, c, wk), (e.center, c, 0.5 * (1 + wk)), (e.center, c, 1.0)]
+        for reg in ft.internal:
+            b, d = np.asarray(reg.semi_axes), np.asarray(reg.weight.semi_axes)
+            levels += [(reg.center, b, 1.0), (reg.center, b, reg.kappa),
+                       (reg.center, d, reg.weight.kappa), (reg.center, d, 1.0)]
+        for center, axes, rho in levels:
+            for _ in range(per_level):
+                u = _unit_superellipse(len(center), e.order, rng)
+                target = np.asarray(center) + rho * axes * u
+                q = _ik(model, rows, target, rng)
+                if q is not None:
+                    out.append(q)
+    return np.array(out).reshape(-1, model.n)
+
+
 def _on_desired(model: Model, count: int = 8) -> tuple[np.ndarray, np.ndarray] | None:
     """States with the tip on the nominal desired point x_dn(t) (planar 2-link arms)."""
     spec = model.spec
     if (model.n != 2 or spec.robot.kind != "planar" or spec.x.kind != "cartesian"
             or spec.x.tool != (0.0, 0.0)):
-        return None
+        return _on_desired_ik(model, count)
     l1, l2 = (lk.length for lk in spec.robot.links)
     period = spec.features[0].trajectory.period
     des = model.functions["desired"]
@@ -107,6 +169,22 @@ def _on_desired(model: Model, count: int = 8) -> tuple[np.ndarray, np.ndarray] |
         q[0] = math.atan2(target[1], target[0]) - tip_angle
         qs.append(q)
         ts.append(t)
+    return (np.array(qs), np.array(ts)) if qs else None
+
+
+def _on_desired_ik(model: Model, count: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """States with every feature point on its nominal desired point, by inverse kinematics."""
+    rng = np.random.default_rng(4)
+    period = model.spec.features[0].trajectory.period
+    des = model.functions["desired"]
+    qs, ts = [], []
+    for k in range(count):
+        t = period * k / count
+        target = np.array(des(np.zeros(model.nx), t)[1]).ravel()
+        q = _ik(model, slice(0, model.nx), target, rng)
+        if q is not None:
+            qs.append(q)
+            ts.append(t)
     return (np.array(qs), np.array(ts)) if qs else None
 
 
@@ -139,7 +217,7 @@ def golden_vectors(model: Model, functions: Sequence[str], random_count: int = 2
     """Vectors for each function: random, singular and region-boundary states."""
     sets = []
     special = np.vstack([singular_configurations(model, per_config=4),
-                         boundary_configurations(model)])
+                         boundary_configurations(model), region_configurations(model)])
     for name in functions:
         f = model.functions[name]
         rnd = sample_inputs(model, name, random_count, seed)
