@@ -321,10 +321,10 @@ def build(spec: Spec, *, dh_formulation: str | None = None) -> Model:
     )
     r_act = ca.if_else(ca.norm_inf(der_v) > 0, 1, 0)
     x_act = ca.if_else(ca.norm_inf(dex_v) > 0, 1, 0)
-    if spatial:
-        det_B = ca.det(B_small) if nx <= 3 else ca.SX(float("nan"))
-    else:
-        det_B = ca.det(B) if n <= 4 else ca.SX(float("nan"))
+    # det(I_n - J^+ A J) = det(I_nx - A J J^+) (Sylvester): the smaller of the two, expanded by
+    # CasADi's symbolic determinant up to 6 x 6 (NaN beyond: a diagnostic only)
+    B_det = B if n <= nx else ca.SX.eye(nx) - ca.mtimes([A_v, Jx_q, Jp])
+    det_B = ca.det(B_det) if B_det.shape[0] <= 6 else ca.SX(float("nan"))
     diag_out = [xs, xd_v, xdn_v, w_v, dex_v, der_v, s_s, qd_r_s, V_s, Vdot_s, r_act, x_act, det_B]
     diag_names = ["x", "x_d", "x_d_nominal", "w", "de_x", "de_r", "s", "qd_r", "V", "Vdot",
                   "r_active", "x_active", "det_B"]

@@ -424,7 +424,7 @@ int32_t regfb_dh6_controller_measured(
  *   det_B[1]        det(I_n - J_x^+ A J_x), the matrix inverted in (53)
  *
  * Returns 0 (it cannot fail).
- * Work memory: 180 regfb_dh6_real on the stack (in regfb_dh6_core_diagnostics), no heap.
+ * Work memory: 195 regfb_dh6_real on the stack (in regfb_dh6_core_diagnostics), no heap.
  */
 int32_t regfb_dh6_diagnostics(
     const regfb_dh6_real q[6],

@@ -5357,7 +5357,7 @@ def _controller_tunable_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_
 
 
 def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
-    """Function controller_measured.
+    """Control law (54) and adaptation law (55) on measured task variables (issue 3, Sec. 4): x_meas (and r_meas) replace the model's prediction from q, and a feature point that is not visible has zero x-feedback and zero weight factor (A.1), so its x_d = x_c (49) and its blocks of A and xd_f (51)-(52) vanish. J_x, J_r and the motion of x and r in qdd_r come from the model. With x_meas = x(q), visible = 1 (and r_meas = r(q)) this is the controller.
 
     Parameters
     ----------
@@ -5374,11 +5374,11 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         [2] m2*cy2
         [3] IO2
     x_meas : sequence of 2 float
-        x_meas.
+        measured x, points stacked (a hidden point's entries are not read, may be NaN) [px].
     visible : float
-        visible.
+        per feature point 1.0 visible, 0.0 hidden (no x-feedback, weight factor 0).
     r_meas : sequence of 2 float
-        r_meas.
+        measured r (no visibility flag: r-feedback must always exist) [px].
 
     Returns
     -------
@@ -5409,12 +5409,22 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w10 = w10 + w12
         w12 = 123701.97962726146 * w10
         w8 = w8 - w12
-        w18 = a4_0 - 320.0
-        w18 = w18 / 160.0
-        w19 = w18 * w18
-        w22 = a4_1 - 240.0
-        w22 = w22 / 120.0
-        w23 = w22 * w22
+        w16 = (1.0 if 0.0 < a5_0 else 0.0)
+        w17 = (a4_0 if w16 else 0.0)
+        w16 = (0.0 if w16 else 1.0)
+        w16 = (320.0 if w16 else 0.0)
+        w17 = w17 + w16
+        w16 = w17 - 320.0
+        w16 = w16 / 160.0
+        w19 = w16 * w16
+        w20 = (1.0 if 0.0 < a5_0 else 0.0)
+        w21 = (a4_1 if w20 else 0.0)
+        w20 = (0.0 if w20 else 1.0)
+        w20 = (240.0 if w20 else 0.0)
+        w21 = w21 + w20
+        w20 = w21 - 240.0
+        w20 = w20 / 120.0
+        w23 = w20 * w20
         w19 = w19 + w23
         w19 = w19 - 1.0
         w23 = (0.0 if (0.0 <= w19 or w19 != w19) else w19)
@@ -5476,12 +5486,12 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w48 = 30.0 * w48
         w49 = w27 * w48
         w49 = 240.0 + w49
-        w50 = (1.0 if a4_1 <= w49 else 0.0)
+        w50 = (1.0 if w21 <= w49 else 0.0)
         w52 = (36.0 if w50 else 0.0)
         w50 = (0.0 if w50 else 1.0)
         w50 = (444.0 if w50 else 0.0)
         w52 = w52 + w50
-        w50 = w52 - a4_1
+        w50 = w52 - w21
         w52 = w52 - w49
         w50 = w50 / w52
         w54 = w46 * w50
@@ -5501,30 +5511,30 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w47 = 30.0 * w59
         w59 = w27 * w47
         w59 = 320.0 + w59
-        w60 = (1.0 if a4_0 <= w59 else 0.0)
+        w60 = (1.0 if w17 <= w59 else 0.0)
         w62 = (48.0 if w60 else 0.0)
         w60 = (0.0 if w60 else 1.0)
         w60 = (592.0 if w60 else 0.0)
         w62 = w62 + w60
-        w60 = w62 - a4_0
+        w60 = w62 - w17
         w62 = w62 - w59
         w60 = w60 / w62
         w64 = w42 * w60
         w65 = w57 * w64
         w55 = w55 - w65
-        w66 = a4_0 - 320.0
+        w66 = w17 - 320.0
         w66 = w66 / 320.0
-        w17 = w66 + w66
+        w18 = w66 + w66
         w67 = w66 * w66
-        w68 = a4_1 - 240.0
+        w68 = w21 - 240.0
         w68 = w68 / 240.0
-        w21 = w68 * w68
-        w67 = w67 + w21
+        w22 = w68 * w68
+        w67 = w67 + w22
         w67 = w67 - 1.0
-        w21 = (1.0 if w67 <= 0.0 else 0.0)
+        w22 = (1.0 if w67 <= 0.0 else 0.0)
         w69 = (1.0 if 0.0 <= w67 else 0.0)
-        w69 = w69 + w21
-        w21 = w21 / w69
+        w69 = w69 + w22
+        w22 = w22 / w69
         w69 = (0.0 if (0.0 <= w67 or w67 != w67) else w67)
         w70 = w69 + w69
         w71 = w69 * w69
@@ -5543,37 +5553,37 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w79 = w74 * w79
         w80 = w72 * w79
         w81 = w70 * w80
-        w81 = w21 * w81
-        w82 = w17 * w81
+        w81 = w22 * w81
+        w82 = w18 * w81
         w82 = 0.003125 * w82
-        w83 = a4_0 - w59
+        w83 = w17 - w59
         w84 = w83 + w83
         w85 = w83 * w83
-        w16 = (1.0 if a4_0 <= w59 else 0.0)
-        w61 = (48.0 if w16 else 0.0)
-        w16 = (0.0 if w16 else 1.0)
-        w16 = (592.0 if w16 else 0.0)
-        w61 = w61 + w16
+        w17 = (1.0 if w17 <= w59 else 0.0)
+        w61 = (48.0 if w17 else 0.0)
+        w17 = (0.0 if w17 else 1.0)
+        w17 = (592.0 if w17 else 0.0)
+        w61 = w61 + w17
         w61 = w61 - w59
         w59 = w61 * w61
         w85 = w85 / w59
-        w16 = a4_1 - w49
-        w63 = w16 * w16
-        w20 = (1.0 if a4_1 <= w49 else 0.0)
-        w51 = (36.0 if w20 else 0.0)
-        w20 = (0.0 if w20 else 1.0)
-        w20 = (444.0 if w20 else 0.0)
-        w51 = w51 + w20
+        w17 = w21 - w49
+        w63 = w17 * w17
+        w21 = (1.0 if w21 <= w49 else 0.0)
+        w51 = (36.0 if w21 else 0.0)
+        w21 = (0.0 if w21 else 1.0)
+        w21 = (444.0 if w21 else 0.0)
+        w51 = w51 + w21
         w51 = w51 - w49
         w49 = w51 * w51
         w63 = w63 / w49
-        w20 = w85 + w63
-        w20 = w20 - 1.0
-        w53 = (1.0 if w20 <= 0.0 else 0.0)
-        w86 = (1.0 if 0.0 <= w20 else 0.0)
+        w21 = w85 + w63
+        w21 = w21 - 1.0
+        w53 = (1.0 if w21 <= 0.0 else 0.0)
+        w86 = (1.0 if 0.0 <= w21 else 0.0)
         w86 = w86 + w53
         w53 = w53 / w86
-        w86 = (0.0 if (0.0 <= w20 or w20 != w20) else w20)
+        w86 = (0.0 if (0.0 <= w21 or w21 != w21) else w21)
         w87 = w86 + w86
         w89 = w86 * w86
         w89 = (-2.5e-05) * w89
@@ -5587,7 +5597,7 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w94 = w68 + w68
         w95 = w94 * w81
         w95 = 0.004166666666666667 * w95
-        w96 = w16 + w16
+        w96 = w17 + w17
         w90 = w90 / w49
         w97 = w96 * w90
         w95 = w95 + w97
@@ -5706,7 +5716,7 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w146 = (1.0 if 0.0 <= w19 else 0.0)
         w146 = w146 + w145
         w145 = w145 / w146
-        w146 = 0.0125 * w18
+        w146 = 0.0125 * w16
         w146 = w145 * w146
         w147 = w144 * w146
         w148 = w143 * w147
@@ -5725,7 +5735,7 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w156 = w153 * w155
         w152 = w152 + w156
         w156 = w152 * w31
-        w157 = 0.016666666666666666 * w22
+        w157 = 0.016666666666666666 * w20
         w157 = w145 * w157
         w158 = w144 * w157
         w159 = w143 * w158
@@ -5855,20 +5865,20 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w19 = (1.0 if 0.0 <= w19 else 0.0)
         w19 = w19 + w25
         w25 = w25 / w19
-        w18 = w18 + w18
+        w16 = w16 + w16
         w19 = w3 * a1_0
         w6 = w31 * a1_1
         w19 = w19 + w6
         w6 = 0.00625 * w19
-        w18 = w18 * w6
-        w22 = w22 + w22
+        w16 = w16 * w6
+        w20 = w20 + w20
         w175 = w8 * a1_0
         w178 = w7 * a1_1
         w175 = w175 + w178
         w178 = 0.008333333333333333 * w175
-        w22 = w22 * w178
-        w18 = w18 + w22
-        w25 = w25 * w18
+        w20 = w20 * w178
+        w16 = w16 + w20
+        w25 = w25 * w16
         w23 = w23 * w25
         w24 = w24 * w23
         w172 = w172 * w24
@@ -5877,17 +5887,17 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w15 = w15 * w26
         w15 = a5_0 * w15
         w24 = w47 * w15
-        w18 = _sin(w41)
-        w18 = 18.84955592153876 * w18
-        w22 = w27 * w18
-        w24 = w24 - w22
+        w16 = _sin(w41)
+        w16 = 18.84955592153876 * w16
+        w20 = w27 * w16
+        w24 = w24 - w20
         w10 = w10 * w24
         w62 = w19 / w62
         w10 = w10 - w62
         w47 = w47 * w10
-        w18 = w60 * w18
-        w47 = w47 - w18
-        w18 = w150 * w47
+        w16 = w60 * w16
+        w47 = w47 - w16
+        w16 = w150 * w47
         w26 = -w26
         w26 = w26 + w26
         w149 = w149 * w26
@@ -5912,8 +5922,8 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w149 = w149 + w148
         w149 = a5_0 * w149
         w148 = w138 * w149
-        w18 = w18 + w148
-        w148 = w57 * w18
+        w16 = w16 + w148
+        w148 = w57 * w16
         w34 = w34 + w148
         w11 = w11 / w33
         w148 = w37 / w33
@@ -6003,8 +6013,8 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w32 = w32 - w58
         w177 = w177 - w32
         w151 = w151 * w177
-        w18 = w132 * w18
-        w151 = w151 + w18
+        w16 = w132 * w16
+        w151 = w151 + w16
         w11 = w7 * w11
         w11 = -w11
         w11 = (w11 if w28 else 0.0)
@@ -6120,17 +6130,17 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w79 = w79 + w72
         w70 = w70 * w79
         w80 = w80 + w70
-        w21 = w21 * w80
-        w17 = w17 * w21
-        w179 = w179 + w17
+        w22 = w22 * w80
+        w18 = w18 * w22
+        w179 = w179 + w18
         w65 = 0.003125 * w179
         w19 = w19 - w24
         w179 = w19 + w19
         w179 = w91 * w179
-        w17 = (1.0 if w20 <= 0.0 else 0.0)
-        w20 = (1.0 if 0.0 <= w20 else 0.0)
-        w20 = w20 + w17
-        w17 = w17 / w20
+        w18 = (1.0 if w21 <= 0.0 else 0.0)
+        w21 = (1.0 if 0.0 <= w21 else 0.0)
+        w21 = w21 + w18
+        w18 = w18 / w21
         w83 = w83 + w83
         w83 = w83 * w19
         w83 = w83 / w59
@@ -6139,21 +6149,21 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w61 = w61 * w24
         w85 = w85 * w61
         w83 = w83 + w85
-        w16 = w16 + w16
+        w17 = w17 + w17
         w85 = w175 - w146
-        w16 = w16 * w85
-        w16 = w16 / w49
+        w17 = w17 * w85
+        w17 = w17 / w49
         w63 = w63 / w49
         w51 = w51 + w51
         w51 = w51 * w146
         w63 = w63 * w51
-        w16 = w16 + w63
-        w83 = w83 + w16
-        w17 = w17 * w83
-        w83 = w17 + w17
+        w17 = w17 + w63
+        w83 = w83 + w17
+        w18 = w18 * w83
+        w83 = w18 + w18
         w89 = w89 * w83
         w86 = w86 + w86
-        w86 = w86 * w17
+        w86 = w86 * w18
         w88 = (-2.5e-05) * w86
         w87 = w87 * w88
         w89 = w89 + w87
@@ -6171,7 +6181,7 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w179 = w179 - w9
         w6 = 0.008333333333333333 * w175
         w81 = w81 * w6
-        w94 = w94 * w21
+        w94 = w94 * w22
         w81 = w81 + w94
         w93 = 0.004166666666666667 * w81
         w85 = w85 + w85
@@ -6666,12 +6676,22 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w10 = w10 + w12
     w12 = 123701.97962726146 * w10
     w8 = w8 - w12
-    w18 = a4_0 - 320.0
-    w18 = _div_ieee(w18, 160.0)
-    w19 = w18 * w18
-    w22 = a4_1 - 240.0
-    w22 = _div_ieee(w22, 120.0)
-    w23 = w22 * w22
+    w16 = (1.0 if 0.0 < a5_0 else 0.0)
+    w17 = (a4_0 if w16 else 0.0)
+    w16 = (0.0 if w16 else 1.0)
+    w16 = (320.0 if w16 else 0.0)
+    w17 = w17 + w16
+    w16 = w17 - 320.0
+    w16 = _div_ieee(w16, 160.0)
+    w19 = w16 * w16
+    w20 = (1.0 if 0.0 < a5_0 else 0.0)
+    w21 = (a4_1 if w20 else 0.0)
+    w20 = (0.0 if w20 else 1.0)
+    w20 = (240.0 if w20 else 0.0)
+    w21 = w21 + w20
+    w20 = w21 - 240.0
+    w20 = _div_ieee(w20, 120.0)
+    w23 = w20 * w20
     w19 = w19 + w23
     w19 = w19 - 1.0
     w23 = (0.0 if (0.0 <= w19 or w19 != w19) else w19)
@@ -6733,12 +6753,12 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w48 = 30.0 * w48
     w49 = w27 * w48
     w49 = 240.0 + w49
-    w50 = (1.0 if a4_1 <= w49 else 0.0)
+    w50 = (1.0 if w21 <= w49 else 0.0)
     w52 = (36.0 if w50 else 0.0)
     w50 = (0.0 if w50 else 1.0)
     w50 = (444.0 if w50 else 0.0)
     w52 = w52 + w50
-    w50 = w52 - a4_1
+    w50 = w52 - w21
     w52 = w52 - w49
     w50 = _div_ieee(w50, w52)
     w54 = w46 * w50
@@ -6758,30 +6778,30 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w47 = 30.0 * w59
     w59 = w27 * w47
     w59 = 320.0 + w59
-    w60 = (1.0 if a4_0 <= w59 else 0.0)
+    w60 = (1.0 if w17 <= w59 else 0.0)
     w62 = (48.0 if w60 else 0.0)
     w60 = (0.0 if w60 else 1.0)
     w60 = (592.0 if w60 else 0.0)
     w62 = w62 + w60
-    w60 = w62 - a4_0
+    w60 = w62 - w17
     w62 = w62 - w59
     w60 = _div_ieee(w60, w62)
     w64 = w42 * w60
     w65 = w57 * w64
     w55 = w55 - w65
-    w66 = a4_0 - 320.0
+    w66 = w17 - 320.0
     w66 = _div_ieee(w66, 320.0)
-    w17 = w66 + w66
+    w18 = w66 + w66
     w67 = w66 * w66
-    w68 = a4_1 - 240.0
+    w68 = w21 - 240.0
     w68 = _div_ieee(w68, 240.0)
-    w21 = w68 * w68
-    w67 = w67 + w21
+    w22 = w68 * w68
+    w67 = w67 + w22
     w67 = w67 - 1.0
-    w21 = (1.0 if w67 <= 0.0 else 0.0)
+    w22 = (1.0 if w67 <= 0.0 else 0.0)
     w69 = (1.0 if 0.0 <= w67 else 0.0)
-    w69 = w69 + w21
-    w21 = _div_ieee(w21, w69)
+    w69 = w69 + w22
+    w22 = _div_ieee(w22, w69)
     w69 = (0.0 if (0.0 <= w67 or w67 != w67) else w67)
     w70 = w69 + w69
     w71 = w69 * w69
@@ -6800,37 +6820,37 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w79 = w74 * w79
     w80 = w72 * w79
     w81 = w70 * w80
-    w81 = w21 * w81
-    w82 = w17 * w81
+    w81 = w22 * w81
+    w82 = w18 * w81
     w82 = 0.003125 * w82
-    w83 = a4_0 - w59
+    w83 = w17 - w59
     w84 = w83 + w83
     w85 = w83 * w83
-    w16 = (1.0 if a4_0 <= w59 else 0.0)
-    w61 = (48.0 if w16 else 0.0)
-    w16 = (0.0 if w16 else 1.0)
-    w16 = (592.0 if w16 else 0.0)
-    w61 = w61 + w16
+    w17 = (1.0 if w17 <= w59 else 0.0)
+    w61 = (48.0 if w17 else 0.0)
+    w17 = (0.0 if w17 else 1.0)
+    w17 = (592.0 if w17 else 0.0)
+    w61 = w61 + w17
     w61 = w61 - w59
     w59 = w61 * w61
     w85 = _div_ieee(w85, w59)
-    w16 = a4_1 - w49
-    w63 = w16 * w16
-    w20 = (1.0 if a4_1 <= w49 else 0.0)
-    w51 = (36.0 if w20 else 0.0)
-    w20 = (0.0 if w20 else 1.0)
-    w20 = (444.0 if w20 else 0.0)
-    w51 = w51 + w20
+    w17 = w21 - w49
+    w63 = w17 * w17
+    w21 = (1.0 if w21 <= w49 else 0.0)
+    w51 = (36.0 if w21 else 0.0)
+    w21 = (0.0 if w21 else 1.0)
+    w21 = (444.0 if w21 else 0.0)
+    w51 = w51 + w21
     w51 = w51 - w49
     w49 = w51 * w51
     w63 = _div_ieee(w63, w49)
-    w20 = w85 + w63
-    w20 = w20 - 1.0
-    w53 = (1.0 if w20 <= 0.0 else 0.0)
-    w86 = (1.0 if 0.0 <= w20 else 0.0)
+    w21 = w85 + w63
+    w21 = w21 - 1.0
+    w53 = (1.0 if w21 <= 0.0 else 0.0)
+    w86 = (1.0 if 0.0 <= w21 else 0.0)
     w86 = w86 + w53
     w53 = _div_ieee(w53, w86)
-    w86 = (0.0 if (0.0 <= w20 or w20 != w20) else w20)
+    w86 = (0.0 if (0.0 <= w21 or w21 != w21) else w21)
     w87 = w86 + w86
     w89 = w86 * w86
     w89 = (-2.5e-05) * w89
@@ -6844,7 +6864,7 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w94 = w68 + w68
     w95 = w94 * w81
     w95 = 0.004166666666666667 * w95
-    w96 = w16 + w16
+    w96 = w17 + w17
     w90 = _div_ieee(w90, w49)
     w97 = w96 * w90
     w95 = w95 + w97
@@ -6963,7 +6983,7 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w146 = (1.0 if 0.0 <= w19 else 0.0)
     w146 = w146 + w145
     w145 = _div_ieee(w145, w146)
-    w146 = 0.0125 * w18
+    w146 = 0.0125 * w16
     w146 = w145 * w146
     w147 = w144 * w146
     w148 = w143 * w147
@@ -6982,7 +7002,7 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w156 = w153 * w155
     w152 = w152 + w156
     w156 = w152 * w31
-    w157 = 0.016666666666666666 * w22
+    w157 = 0.016666666666666666 * w20
     w157 = w145 * w157
     w158 = w144 * w157
     w159 = w143 * w158
@@ -7112,20 +7132,20 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w19 = (1.0 if 0.0 <= w19 else 0.0)
     w19 = w19 + w25
     w25 = _div_ieee(w25, w19)
-    w18 = w18 + w18
+    w16 = w16 + w16
     w19 = w3 * a1_0
     w6 = w31 * a1_1
     w19 = w19 + w6
     w6 = 0.00625 * w19
-    w18 = w18 * w6
-    w22 = w22 + w22
+    w16 = w16 * w6
+    w20 = w20 + w20
     w175 = w8 * a1_0
     w178 = w7 * a1_1
     w175 = w175 + w178
     w178 = 0.008333333333333333 * w175
-    w22 = w22 * w178
-    w18 = w18 + w22
-    w25 = w25 * w18
+    w20 = w20 * w178
+    w16 = w16 + w20
+    w25 = w25 * w16
     w23 = w23 * w25
     w24 = w24 * w23
     w172 = w172 * w24
@@ -7134,17 +7154,17 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w15 = w15 * w26
     w15 = a5_0 * w15
     w24 = w47 * w15
-    w18 = _sin_ieee(w41)
-    w18 = 18.84955592153876 * w18
-    w22 = w27 * w18
-    w24 = w24 - w22
+    w16 = _sin_ieee(w41)
+    w16 = 18.84955592153876 * w16
+    w20 = w27 * w16
+    w24 = w24 - w20
     w10 = w10 * w24
     w62 = _div_ieee(w19, w62)
     w10 = w10 - w62
     w47 = w47 * w10
-    w18 = w60 * w18
-    w47 = w47 - w18
-    w18 = w150 * w47
+    w16 = w60 * w16
+    w47 = w47 - w16
+    w16 = w150 * w47
     w26 = -w26
     w26 = w26 + w26
     w149 = w149 * w26
@@ -7169,8 +7189,8 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w149 = w149 + w148
     w149 = a5_0 * w149
     w148 = w138 * w149
-    w18 = w18 + w148
-    w148 = w57 * w18
+    w16 = w16 + w148
+    w148 = w57 * w16
     w34 = w34 + w148
     w11 = _div_ieee(w11, w33)
     w148 = _div_ieee(w37, w33)
@@ -7260,8 +7280,8 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w32 = w32 - w58
     w177 = w177 - w32
     w151 = w151 * w177
-    w18 = w132 * w18
-    w151 = w151 + w18
+    w16 = w132 * w16
+    w151 = w151 + w16
     w11 = w7 * w11
     w11 = -w11
     w11 = (w11 if w28 else 0.0)
@@ -7377,17 +7397,17 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w79 = w79 + w72
     w70 = w70 * w79
     w80 = w80 + w70
-    w21 = w21 * w80
-    w17 = w17 * w21
-    w179 = w179 + w17
+    w22 = w22 * w80
+    w18 = w18 * w22
+    w179 = w179 + w18
     w65 = 0.003125 * w179
     w19 = w19 - w24
     w179 = w19 + w19
     w179 = w91 * w179
-    w17 = (1.0 if w20 <= 0.0 else 0.0)
-    w20 = (1.0 if 0.0 <= w20 else 0.0)
-    w20 = w20 + w17
-    w17 = _div_ieee(w17, w20)
+    w18 = (1.0 if w21 <= 0.0 else 0.0)
+    w21 = (1.0 if 0.0 <= w21 else 0.0)
+    w21 = w21 + w18
+    w18 = _div_ieee(w18, w21)
     w83 = w83 + w83
     w83 = w83 * w19
     w83 = _div_ieee(w83, w59)
@@ -7396,21 +7416,21 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w61 = w61 * w24
     w85 = w85 * w61
     w83 = w83 + w85
-    w16 = w16 + w16
+    w17 = w17 + w17
     w85 = w175 - w146
-    w16 = w16 * w85
-    w16 = _div_ieee(w16, w49)
+    w17 = w17 * w85
+    w17 = _div_ieee(w17, w49)
     w63 = _div_ieee(w63, w49)
     w51 = w51 + w51
     w51 = w51 * w146
     w63 = w63 * w51
-    w16 = w16 + w63
-    w83 = w83 + w16
-    w17 = w17 * w83
-    w83 = w17 + w17
+    w17 = w17 + w63
+    w83 = w83 + w17
+    w18 = w18 * w83
+    w83 = w18 + w18
     w89 = w89 * w83
     w86 = w86 + w86
-    w86 = w86 * w17
+    w86 = w86 * w18
     w88 = (-2.5e-05) * w86
     w87 = w87 * w88
     w89 = w89 + w87
@@ -7428,7 +7448,7 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w179 = w179 - w9
     w6 = 0.008333333333333333 * w175
     w81 = w81 * w6
-    w94 = w94 * w21
+    w94 = w94 * w22
     w81 = w81 + w94
     w93 = 0.004166666666666667 * w81
     w85 = w85 + w85

@@ -12,6 +12,7 @@
  *
  *   regfb_micro_params params = REGFB_MICRO_PARAMS_DEFAULT;
  *   regfb_micro_state state;
+ *   regfb_micro_inputs in = {0};   (zero-initialised: measured = 0, the model's prediction)
  *   regfb_micro_init(&state, &params);
  *   every T = REGFB_MICRO_PERIOD s:  read q, qd -> in;  regfb_micro_step(&state, &in, &out);  apply out.tau
  *
@@ -24,6 +25,24 @@
  *
  * Units: q [rad], qd [rad/s], tau [N m], t and T [s]; theta_hat in the units of the base
  * parameters below (kg m^2 and kg m).
+ *
+ * Measured task variables (issue 3, Sec. 4): by default (in.measured = 0) the controller uses
+ * the task variables the model predicts from q. Where a sensor measures x (a camera: x_meas
+ * [px], REGFB_MICRO_N_X = REGFB_MICRO_N_FEATURES x 2 entries; and r_meas, which
+ * the law then needs as well), set in.measured = 1 and fill in.x_meas and, per feature point,
+ * in.visible: 1 if the sensor sees the point this period, 0 if it does not (outside the field
+ * of view, occluded, not detected). For a point that is not visible the controller has no
+ * x-feedback and its weight factor is zero (so its x_d = x_c, Eq. 49, and its blocks of A and
+ * xd_f, Eqs. 51-52, vanish): the reaching feedback in r carries the robot. Its x_meas entries
+ * are not read (they may be NaN). J_x, J_r and the motion of x and r in qdd_r always come from
+ * the model. With in.measured = 1 step calls regfb_micro_controller_measured(), else
+ * regfb_micro_controller(); with x_meas = x(q) and every point visible the two agree (to
+ * rounding). A camera that delivers a frame every few periods: pass measured = 1 with the
+ * newest frame, or measured = 0 to fall back on the prediction.
+ *
+ * The structs below are plain data; their layout (byte offsets, on ABIs that align every
+ * member to its size: x86-64, AArch64, ARM AAPCS) is listed with each, and the ctypes binding
+ * regfb_micro_ctypes.py mirrors it (Params, State, Inputs, Outputs).
  */
 
 #include <stdint.h>
@@ -52,47 +71,77 @@ extern "C" {
 #define REGFB_MICRO_N_GAINS 9
 #define REGFB_MICRO_GAINS_INIT { REGFB_MICRO_REAL_C(0.01, 0.01f), REGFB_MICRO_REAL_C(1.0, 1.0f), REGFB_MICRO_REAL_C(1.0, 1.0f), REGFB_MICRO_REAL_C(0.06, 0.06f), REGFB_MICRO_REAL_C(0.01, 0.01f), REGFB_MICRO_REAL_C(0.0001, 0.0001f), REGFB_MICRO_REAL_C(0.0001, 0.0001f), REGFB_MICRO_REAL_C(0.0001, 0.0001f), REGFB_MICRO_REAL_C(0.0001, 0.0001f) }
 
-/* Parameters given to regfb_micro_init(). */
+/* Parameters given to regfb_micro_init().
+ *   double build: theta_hat0 @0, period @32; sizeof 40
+ *   float build: theta_hat0 @0, period @16; sizeof 20
+ */
 typedef struct {
     /* initial estimate theta_hat(0) of the base parameters:
      *   [0] IO1 + 0.0064*m2
      *   [1] m2*cx2
      *   [2] m2*cy2
-     *   [3] IO2
-     */
+     *   [3] IO2 */
     regfb_micro_real theta_hat0[REGFB_MICRO_N_THETA];
-    regfb_micro_real period; /* control period T [s], > 0 */
+    regfb_micro_real period;                          /* control period T [s], > 0 */
 } regfb_micro_params;
 
 /* The spec's parameters, as an initializer of regfb_micro_params. */
 #define REGFB_MICRO_PARAMS_DEFAULT { REGFB_MICRO_THETA_HAT0_INIT, REGFB_MICRO_PERIOD }
 
-/* Measurements of one step. */
+/* Measurements of one step. Zero-initialise it (regfb_micro_inputs in = {0};) or use designated
+ * initializers, then set the members: measured = 0 is the model's prediction from q.
+ *   double build: q @0, qd @16, measured @32, visible @36, x_meas @40, r_meas @56; sizeof 72
+ *   float build: q @0, qd @8, measured @16, visible @20, x_meas @24, r_meas @32; sizeof 40
+ */
 typedef struct {
     regfb_micro_real q[REGFB_MICRO_N_JOINTS];  /* joint angles [rad] */
     regfb_micro_real qd[REGFB_MICRO_N_JOINTS]; /* joint velocities [rad/s] */
+    /* 0 (the default of a zero-initialised struct): the controller uses the model's
+     *   prediction x(q), r(q) from q and reads none of the fields below;
+     * 1: it uses x_meas and visible and r_meas (regfb_micro_controller_measured);
+     * any other value: step returns -2 and changes nothing. */
+    int32_t measured;
+    /* per feature point, read when measured = 1: 1 visible, 0 not visible (its
+     *   x-feedback and weight factor are zero, its x_meas entries are not read and
+     *   may be NaN); any other value: step returns -2 and changes nothing. */
+    int32_t visible[REGFB_MICRO_N_FEATURES];
+    /* measured x [px] (one feature point), read when measured = 1 */
+    regfb_micro_real x_meas[REGFB_MICRO_N_X];
+    /* measured r [px], read when measured = 1 (r has no visibility flag:
+     *   the reaching feedback must always exist) */
+    regfb_micro_real r_meas[REGFB_MICRO_N_R];
 } regfb_micro_inputs;
 
-/* Results of one step. */
+/* Results of one step.
+ *   double build: tau @0, theta_hat @16; sizeof 48
+ *   float build: tau @0, theta_hat @8; sizeof 24
+ */
 typedef struct {
-    regfb_micro_real tau[REGFB_MICRO_N_JOINTS];       /* joint torques to apply until the next step [N m] */
-    regfb_micro_real theta_hat[REGFB_MICRO_N_THETA];  /* theta_hat after this step's update */
+    /* joint torques to apply until the next step [N m] */
+    regfb_micro_real tau[REGFB_MICRO_N_JOINTS];
+    regfb_micro_real theta_hat[REGFB_MICRO_N_THETA]; /* theta_hat after this step's update */
 } regfb_micro_outputs;
 
-/* Controller state: owned by the caller, written only by init and step. */
+/* Controller state: owned by the caller, written only by init and step.
+ *   double build: theta_hat @0, theta_hat_dot_prev @32, period @64, steps @72; sizeof 80
+ *   float build: theta_hat @0, theta_hat_dot_prev @16, period @32, steps @36; sizeof 40
+ */
 typedef struct {
     regfb_micro_real theta_hat[REGFB_MICRO_N_THETA];          /* current estimate theta_hat_k */
-    regfb_micro_real theta_hat_dot_prev[REGFB_MICRO_N_THETA]; /* d theta_hat/dt of the previous step */
-    regfb_micro_real period;                              /* T [s] */
-    int32_t steps;                                  /* k, steps taken since init */
+    /* d theta_hat/dt of the previous step */
+    regfb_micro_real theta_hat_dot_prev[REGFB_MICRO_N_THETA];
+    regfb_micro_real period;                                  /* T [s] */
+    int32_t steps;                                            /* k, steps taken since init */
 } regfb_micro_state;
 
 /* Initialise the state from the parameters. Returns 0, or -1 if an argument is NULL or the
  * period is not a positive finite number. */
 int32_t regfb_micro_init(regfb_micro_state *state, const regfb_micro_params *params);
 
-/* One control step (see above). Returns 0, or -1 if an argument is NULL. The step counter
- * wraps after 2^31 - 1 steps (24.8 days at 1 kHz); call init again before that. */
+/* One control step (see above). Returns 0; -1 if an argument is NULL; -2 if in->measured is
+ * not 0 or 1, or (with measured = 1) an in->visible entry is not 0 or 1: then neither the state
+ * nor *out is changed. The step counter wraps after 2^31 - 1 steps (24.8 days at 1 kHz); call
+ * init again before that. */
 int32_t regfb_micro_step(regfb_micro_state *state, const regfb_micro_inputs *in,
                           regfb_micro_outputs *out);
 

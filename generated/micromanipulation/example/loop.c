@@ -73,7 +73,7 @@ int main(void)
 {
     regfb_micro_params params = REGFB_MICRO_PARAMS_DEFAULT;
     regfb_micro_state state;
-    regfb_micro_inputs in;
+    regfb_micro_inputs in = {0}; /* measured = 0: the controller uses the model's prediction */
     regfb_micro_outputs out;
     regfb_micro_real q[REGFB_MICRO_N_JOINTS] = { REGFB_MICRO_REAL_C(0.46, 0.46f), REGFB_MICRO_REAL_C(1.53, 1.53f) };
     regfb_micro_real qd[REGFB_MICRO_N_JOINTS] = { REGFB_MICRO_REAL_C(0.0, 0.0f), REGFB_MICRO_REAL_C(0.0, 0.0f) };
@@ -94,6 +94,17 @@ int main(void)
             in.q[i] = q[i];
             in.qd[i] = qd[i];
         }
+        /* With a camera (or another sensor of x), pass its measurement instead of the
+         * prediction; camera_read() stands for the application's driver:
+         *
+         *   if (camera_read(in.x_meas, in.visible) == 0) {   x_meas [px], visible[i] = 1 or 0
+         *       in.measured = 1;   (and in.r_meas from the sensor of r)
+         *   } else {
+         *       in.measured = 0;                             no frame: the model's prediction
+         *   }
+         *
+         * A feature point with visible[i] = 0 gets no x-feedback and weight factor 0; its
+         * x_meas entries are not read. */
         if (k >= steps - last_period) {
             e = tracking_error(q, qd, (regfb_micro_real)k * REGFB_MICRO_PERIOD, state.theta_hat);
             worst_last = e > worst_last ? e : worst_last;

@@ -9,6 +9,7 @@
  * (SIGFPE) ends the program with status 2; success is status 0. */
 #define _GNU_SOURCE
 #include <fenv.h>
+#include <math.h>
 #include <signal.h>
 #include <stdlib.h>
 #include <unistd.h>
@@ -39,7 +40,7 @@ static int32_t run_state(const double *q, const double *qd, double t, const doub
 {
     regfb_micro_params params = REGFB_MICRO_PARAMS_DEFAULT;
     regfb_micro_state state;
-    regfb_micro_inputs in;
+    regfb_micro_inputs in = {0};
     regfb_micro_outputs out;
     regfb_micro_real theta_hat[REGFB_MICRO_N_THETA];
     regfb_micro_real tau[REGFB_MICRO_N_JOINTS];

@@ -72,7 +72,7 @@ static int32_t regfb_p51_test_report(const char *what, double worst)
     return fail;
 }
 
-/* controller: 264 vectors (random, singular, region-boundary states) */
+/* controller: 294 vectors (random, singular, region-boundary states) */
 static int32_t regfb_p51_check_controller(void)
 {
     int32_t k;
@@ -117,7 +117,7 @@ static int32_t regfb_p51_check_controller(void)
     return failures;
 }
 
-/* controller_tunable: 264 vectors (random, singular, region-boundary states) */
+/* controller_tunable: 294 vectors (random, singular, region-boundary states) */
 static int32_t regfb_p51_check_controller_tunable(void)
 {
     int32_t k;
@@ -166,7 +166,7 @@ static int32_t regfb_p51_check_controller_tunable(void)
     return failures;
 }
 
-/* controller_measured: 264 vectors (random, singular, region-boundary states) */
+/* controller_measured: 294 vectors (random, singular, region-boundary states) */
 static int32_t regfb_p51_check_controller_measured(void)
 {
     int32_t k;
@@ -219,7 +219,7 @@ static int32_t regfb_p51_check_controller_measured(void)
     return failures;
 }
 
-/* diagnostics: 264 vectors (random, singular, region-boundary states) */
+/* diagnostics: 294 vectors (random, singular, region-boundary states) */
 static int32_t regfb_p51_check_diagnostics(void)
 {
     int32_t k;
@@ -342,7 +342,7 @@ static int32_t regfb_p51_check_diagnostics(void)
     return failures;
 }
 
-/* plant: 256 vectors (random, singular, region-boundary states) */
+/* plant: 286 vectors (random, singular, region-boundary states) */
 static int32_t regfb_p51_check_plant(void)
 {
     int32_t k;
