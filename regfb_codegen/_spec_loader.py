@@ -25,6 +25,7 @@ import yaml
 
 from .errors import ExpressionError, SpecError
 from .expr import constant_value, parse_expression
+from .matching import MatchRequest, resolve_match
 from .spec import (
     Adaptation,
     BoxRegion,
@@ -39,6 +40,7 @@ from .spec import (
     FeaturePoint,
     JointRegion,
     Link,
+    MatchedRegion,
     PlantLink,
     ReachingRegion,
     Robot,
@@ -440,7 +442,10 @@ _REACHING_KEYS: dict[str, tuple[str, ...]] = {
     "superellipse": ("kind", "center", "semi_axes", "order", "k_r"),
     "box": ("kind", "center", "lower", "upper", "k_r"),
     "expression": ("kind", "expression", "k_r"),
+    "matched": ("kind", "from", "margin", "k_r"),
 }
+#: optional keys of a matched r-region (Remark 2, regfb_codegen.matching)
+_MATCHED_OPTIONAL = ("shape", "order", "level")
 
 
 class _Builder:
@@ -458,6 +463,8 @@ class _Builder:
         self.robot_kind = "planar"
         self.m = 1
         self.task_vars: tuple[TaskVariable, TaskVariable] | None = None
+        self.robot_obj: Robot | None = None
+        self.desired_listed = False
 
     # -- top level ------------------------------------------------------------------------
     def build(self) -> dict[str, Any]:
@@ -491,6 +498,7 @@ class _Builder:
             Feature(external=d[0], internal=d[1], task=d[2], trajectory=tr)
             for d, tr in zip(desired, trajectories, strict=True)
         )
+        reaching, matched = self.resolve_matched(reaching, robot, r, x, features)
         controller = self.controller(top["controller"])
         adaptation = self.adaptation(top["adaptation"])
         simulation = self.simulation(top["simulation"], robot)
@@ -508,7 +516,26 @@ class _Builder:
             adaptation=adaptation,
             simulation=simulation,
             codegen=codegen,
+            matched=matched,
         )
+
+    def resolve_matched(
+        self, reaching: Sequence[Any], robot: Robot, r: TaskVariable, x: TaskVariable,
+        features: Sequence[Feature],
+    ) -> tuple[tuple[ReachingRegion, ...], tuple[MatchedRegion, ...]]:
+        """Replace every ``kind: matched`` entry by the region derived from its x-region
+        (:func:`regfb_codegen.matching.resolve_match`); errors name the entry's keys."""
+        out: list[ReachingRegion] = []
+        records: list[MatchedRegion] = []
+        for reg in reaching:
+            if isinstance(reg, MatchRequest):
+                region, rec = resolve_match(reg, robot, r, x, features, self.desired_listed,
+                                            self.c.error)
+                out.append(region)
+                records.append(rec)
+            else:
+                out.append(reg)
+        return tuple(out), tuple(records)
 
     # -- robot ----------------------------------------------------------------------------
     def robot(self, value: Any) -> Robot:
@@ -731,6 +758,7 @@ class _Builder:
                 reaching.append(self.reaching_region(item, f"{p}[{i}]", side))
 
         raw = m["desired"]
+        self.desired_listed = isinstance(raw, list)
         if isinstance(raw, list):
             items = c.list_(raw, "regions.desired", what="feature-point mappings",
                             length=self.m, why=f" (one per feature point of x: {self.m})")
@@ -775,6 +803,8 @@ class _Builder:
                 f"missing key 'kind' in '{p}' (one of {', '.join(_REACHING_KEYS)})",
             )
         kind = c.choice(value["kind"], f"{p}.kind", tuple(_REACHING_KEYS))
+        if kind == "matched":
+            return self.matched_region(value, p, side)  # type: ignore[return-value]
         m = c.mapping(value, p, _REACHING_KEYS[kind], what=f" (a {kind} region)")
         if kind == "box" and side != "external":
             raise c.error(
@@ -850,6 +880,53 @@ class _Builder:
         except ExpressionError as exc:
             raise c.expr_error(f"{p}.expression", exc) from None
         return ExpressionRegion(side=s, k_r=k_r, expression=expr.text)
+
+    def matched_region(self, value: dict[str, Any], p: str, side: str) -> MatchRequest:
+        """``kind: matched`` (Remark 2): parsed here, resolved once the x-regions are known."""
+        c = self.c
+        m = c.mapping(value, p, _REACHING_KEYS["matched"], _MATCHED_OPTIONAL,
+                      what=" (a matched region)")
+        k_r = c.number(m["k_r"], f"{p}.k_r", "k_r", gt=0)
+        src = m["from"]
+        if not isinstance(src, str):
+            raise c.error(f"{p}.from", "expected the key path of an x-region of this spec "
+                          f"(e.g. regions.desired.{side}[0]), found {_describe(src)}")
+        raw = m["margin"]
+        mp = f"{p}.margin"
+        if isinstance(raw, dict):
+            mm = c.mapping(raw, mp, (), ("relative", "absolute"),
+                           " (the overlap margin: relative or absolute)")
+            if len(mm) != 1:
+                raise c.error(mp, "expected a number (relative margin) or a mapping with "
+                              f"exactly one of 'relative', 'absolute', found {_describe(raw)}")
+            (which, val), = mm.items()
+            margin = c.number(val, f"{mp}.{which}", which, gt=0)
+            absolute = which == "absolute"
+        else:
+            margin = c.number(raw, mp, "margin", gt=0)
+            absolute = False
+        joint = self.r_kind == "joint"
+        shapes = ("joint",) if joint else (("superellipse",) if side == "internal"
+                                           else ("box", "superellipse"))
+        shape = None
+        if "shape" in m:
+            shape = c.choice(m["shape"], f"{p}.shape", ("joint", "box", "superellipse"))
+            if shape not in shapes:
+                why = ("task.r.kind 'joint' gives a band of one joint" if joint else
+                       "a box region (Eq. 15) can only be external" if shape == "box" else
+                       "a joint band needs task.r.kind 'joint'")
+                raise c.error(f"{p}.shape", f"expected one of {', '.join(repr(v) for v in shapes)}"
+                              f" ({why}), found '{shape}'")
+        order = None
+        if "order" in m:
+            eff = shape or shapes[0]
+            if eff != "superellipse":
+                raise c.error(f"{p}.order", f"'order' is only used with shape 'superellipse', "
+                              f"found shape '{eff}'")
+            order = c.integer(m["order"], f"{p}.order", "order", even=True, ge=2)
+        level = c.choice(m.get("level", "region"), f"{p}.level", ("region", "reference"))
+        return MatchRequest(key=p, side=side, k_r=k_r, source=src, margin=margin,
+                            absolute=absolute, shape=shape, order=order, level=level)
 
     def _weight(self, value: Any, p: str, name: str) -> Weight:
         c = self.c

@@ -29,6 +29,7 @@ __all__ = [
     "BoxRegion",
     "ExpressionRegion",
     "ReachingRegion",
+    "MatchedRegion",
     "Weight",
     "DesiredExternal",
     "DesiredInternal",
@@ -231,6 +232,30 @@ ReachingRegion = Union[JointRegion, SuperellipseRegion, BoxRegion, ExpressionReg
 
 
 @dataclass(frozen=True)
+class MatchedRegion:
+    """How a ``kind: matched`` r-region was derived from an x-region (Remark 2); see
+    :mod:`regfb_codegen.matching`. The region itself is an ordinary entry of ``Spec.reaching``.
+
+    ``key``: key path of the entry (``regions.reaching.internal[0]``); ``source``: key path of
+    the x-region (``regions.desired.internal[0]``); ``level``: ``"region"`` (matched to
+    ``f = 0``) or ``"reference"`` (the reference region, Eqs. 34, 37); ``margin``: the margin
+    used, per axis of r in units of r (one entry, rad, for a joint band); ``absolute``: whether
+    the spec gave it in units of r (else relative to ``absent_extent``, the half-extent per axis
+    of the image in r of the source's boundary, or the half-width of the joint band where the
+    x-feedback is absent); ``nominal_map``, ``result``: one-line descriptions.
+    """
+
+    key: str
+    source: str
+    level: str
+    margin: Vec
+    absolute: bool
+    absent_extent: Vec
+    nominal_map: str
+    result: str
+
+
+@dataclass(frozen=True)
 class Weight:
     """Weight-factor region of Appendix A: semi-axes ``c`` (external) or ``d`` (internal), and
     ``kappa`` (kappa_w < 1). Centre and order are those of the region it belongs to."""
@@ -416,6 +441,8 @@ class Spec:
     adaptation: Adaptation
     simulation: Simulation
     codegen: Codegen
+    #: the r-regions derived with ``kind: matched`` (in the order of their keys)
+    matched: tuple[MatchedRegion, ...] = ()
     file: str = ""
     sha256: str = ""
     lines: dict[str, int] = field(default_factory=dict, compare=False, hash=False)

@@ -116,6 +116,10 @@ links_empty.yaml:
   key: robot.links
   line: 10
   message: at least 1 link
+matched_from_unknown.yaml:
+  key: regions.reaching.internal[0].from
+  line: 31
+  message: 'expected the key path of an x-region of this spec (one of regions.desired.external[0], regions.desired.internal[0]), found ''regions.desired.internal[1]'''
 missing_key_kappa.yaml:
   key: regions.desired.external[0].kappa
   line: 37
