@@ -114,6 +114,8 @@ CONDITIONS = (
     "det_B",
     "equilibrium",
     "plateau",
+    "task_inside_external",
+    "camera_depth",
 )
 _EQ_TIMES = (0.0, 0.25, 0.5, 0.75)  # fractions of the period at which t is frozen
 
@@ -329,11 +331,13 @@ class _Geometry:
         self.blocks = [slice(int(offs[i]), int(offs[i + 1])) for i in range(len(dims))]
         fx, self.f_labels = [], []
         dpe, dpi = [], []
+        self.internal_flat: dict[tuple[int, int], int] = {}
         N = spec.N
         for i, ft in enumerate(spec.features):
             xb = xs[self.blocks[i]]
             e = ft.external
-            p = f"desired.external[{i}]" if len(spec.features) > 1 else "desired.external[0]"
+            multi = len(spec.features) > 1
+            p = f"desired[{i}].external[0]" if multi else "desired.external[0]"
             for kind, expr in (
                 ("E", superellipse(xb, e.center, e.semi_axes, e.order)),
                 ("Er", superellipse(xb, e.center, e.semi_axes, e.order, scale=e.kappa)),
@@ -345,7 +349,7 @@ class _Geometry:
                 self.f_labels.append(_Label(f"{p}.f_{kind}", kind, feature=i))
             dpe.append(ca.norm_2(ca.gradient(external_potential(xb, e, N), xs)))
             for j, reg in enumerate(ft.internal):
-                pj = f"desired.internal[{j}]"
+                pj = f"desired[{i}].internal[{j}]" if multi else f"desired.internal[{j}]"
                 for kind, expr in (
                     ("I", superellipse(xb, reg.center, reg.semi_axes, reg.order)),
                     ("Ir", superellipse(xb, reg.center, reg.semi_axes, reg.order,
@@ -357,6 +361,7 @@ class _Geometry:
                     fx.append(expr)
                     self.f_labels.append(_Label(f"{pj}.f_{kind}", kind, feature=i, index=j))
                 dpi.append(ca.norm_2(ca.gradient(internal_potential(xb, reg, N), xs)))
+                self.internal_flat[(i, j)] = len(dpi) - 1
         Fx = ca.vertcat(*fx)
         w_x, dw_x = fns["weight"](xs)
 
@@ -397,6 +402,14 @@ class _Geometry:
         )
         self.f_xq = ca.Function("lint_xj", [q], [x_q, Jx_q])
 
+        # image variables: per point the factors of J = (dx/dp) J_p and the depth (pinhole)
+        self.cam_x = _camera_parts(spec.robot, spec.x, q)
+        self.cam_r = _camera_parts(spec.robot, spec.r, q)
+        depth_x = [f(q)[2] for f in self.cam_x] if spec.x.kind == "image" else []
+        depth_r = [f(q)[2] for f in self.cam_r] if spec.r.kind == "image" else []
+        self.depth = ca.Function("lint_depth", [q], [ca.vertcat(ca.SX(0, 1), *depth_x),
+                                                     ca.vertcat(ca.SX(0, 1), *depth_r)])
+
     # -- helpers on the labels
     def f_index(self, kind: str, feature: int | None = None, index: int | None = None) -> list[int]:
         return [
@@ -404,6 +417,32 @@ class _Geometry:
             if lb.kind == kind and (feature is None or lb.feature == feature)
             and (index is None or lb.index == index)
         ]
+
+
+def _camera_parts(robot: Any, tv: Any, q: ca.SX) -> list[ca.Function]:
+    """For an image task variable, one function per point: ``q -> (J_p, dx/dp, Z)``: the point
+    Jacobian, the camera Jacobian at the point (the translational interaction matrix for a
+    pinhole camera, the constant ``diag(scale) Rot`` for an affine one) and the depth ``Z`` of
+    the point in the camera frame (1 for an affine camera). Empty for other variables."""
+    from .robot import rpy_matrix
+    from .taskspace import camera_project, point_position
+
+    if tv.kind != "image" or tv.camera is None:
+        return []
+    cam = tv.camera
+    out = []
+    for pt in tv.points:
+        p = point_position(robot, pt, q)
+        ps = ca.SX.sym("p", p.shape[0])
+        Cp = ca.substitute(ca.jacobian(camera_project(cam, ps), ps), ps, p)
+        if cam.model == "pinhole":
+            p3 = p if p.shape[0] == 3 else ca.vertcat(p, 0)
+            R = rpy_matrix(*cam.rpy)
+            Z = ca.mtimes(ca.DM(R[:, 2:3].T), p3 - ca.DM(list(cam.position)))
+        else:
+            Z = ca.SX(1)
+        out.append(ca.Function("lint_cam", [q], [ca.jacobian(p, q), Cp, Z]))
+    return out
 
 
 def _default_q_range(model: Model) -> list[tuple[float, float]]:
@@ -453,6 +492,8 @@ class _Lint:
         self.geo = _Geometry(model)
         self.ev = _Evaluator()
         self.rng = np.random.default_rng(seed)
+        # the checks added for cameras draw from their own stream (the others are unchanged)
+        self.rng_camera = np.random.default_rng([seed, 1])
         self.n, self.nx, self.nr = model.n, model.nx, model.nr
         self.q_range = np.array(q_range if q_range is not None else _default_q_range(model),
                                 dtype=float)
@@ -554,44 +595,66 @@ class _Lint:
         sh = H * self.geo.h_sign[None, :]
         return np.max(_safe_div(sh, np.linalg.norm(dH, axis=2)), axis=1)
 
-    def ik(self, X: np.ndarray, iters: int = 60) -> tuple[np.ndarray, np.ndarray]:
+    def ik(self, X: np.ndarray, iters: int = 60, block: slice | None = None
+           ) -> tuple[np.ndarray, np.ndarray]:
         """Joint configurations reaching the x-targets (damped least squares from the nearest
-        uniform samples); returns q and the residual |x(q) - x*|."""
+        uniform samples); returns q and the residual |x(q) - x*|. With ``block`` only that
+        feature point's coordinates are targeted (the others go where the arm takes them)."""
         if X.shape[0] == 0:
             return np.zeros((0, self.n)), np.zeros(0)
+        blk = block if block is not None else slice(0, self.nx)
+        dim = blk.stop - blk.start
         base = self.uniform_q(max(400, 50 * self.n))
         xb = self.ev(self.geo.f_xq, base)[0]
         best_q = np.zeros((X.shape[0], self.n))
         best_e = np.full(X.shape[0], np.inf)
-        dists = np.linalg.norm(X[:, None, :] - xb[None, :, :], axis=2)
+        dists = np.linalg.norm(X[:, None, blk] - xb[None, :, blk], axis=2)
         order = np.argsort(dists, axis=1)[:, :4]
         for s in range(order.shape[1]):
             Q = base[order[:, s]].copy()
             lam = 1e-6 * self.x_scale**2
             for _ in range(iters):
                 x, J = self.ev(self.geo.f_xq, Q)
-                J = J.reshape(-1, self.nx, self.n)
-                e = X - x
-                G = J @ J.transpose(0, 2, 1) + lam * np.eye(self.nx)[None]
+                J = J.reshape(-1, self.nx, self.n)[:, blk, :]
+                e = (X - x)[:, blk]
+                G = J @ J.transpose(0, 2, 1) + lam * np.eye(dim)[None]
                 dq = (J.transpose(0, 2, 1) @ np.linalg.solve(G, e[:, :, None]))[:, :, 0]
                 Q = Q + dq
             x = self.ev(self.geo.f_xq, Q)[0]
-            err = np.linalg.norm(X - x, axis=1)
+            err = np.linalg.norm((X - x)[:, blk], axis=1)
             better = err < best_e
             best_q[better], best_e[better] = Q[better], err[better]
         return best_q, best_e
 
-    def reachable_witness(self, X: np.ndarray, order: np.ndarray, limit: int = 24
+    def reachable_witness(self, X: np.ndarray, order: np.ndarray, limit: int = 24,
+                          feature: int | None = None
                           ) -> tuple[int | None, np.ndarray | None, int]:
         """The first candidate (in ``order``) that the arm reaches; returns its index, q and
-        how many candidates were tried."""
+        how many candidates were tried. With several feature points and ``feature`` given,
+        only that point's coordinates must be reached (:meth:`wx` gives the full x)."""
         cand = order[:limit]
-        Q, err = self.ik(X[cand])
+        Q, err = self.ik(X[cand], block=self.block(feature))
         tol = 1e-8 * max(1.0, self.x_scale)
         for a, i in enumerate(cand):
             if err[a] <= tol:
                 return int(i), Q[a], len(cand)
         return None, None, len(cand)
+
+    def block(self, feature: int | None) -> slice | None:
+        """The coordinates of ``feature`` in x when there are several feature points."""
+        if feature is None or len(self.spec.features) == 1:
+            return None
+        return self.geo.blocks[feature]
+
+    def wx(self, q: np.ndarray | None, x: np.ndarray, feature: int | None) -> np.ndarray:
+        """The witness x: the target x, with the other feature points' coordinates replaced by
+        those of x(q) when only ``feature`` was targeted."""
+        blk = self.block(feature)
+        if blk is None or q is None:
+            return x
+        full = self.ev(self.geo.f_xq, np.asarray(q)[None, :])[0][0].copy()
+        full[blk] = x[blk]
+        return full
 
     def add(self, condition: str, severity: str, message: str, witness: dict[str, Any],
             **measured: Any) -> None:
@@ -618,7 +681,7 @@ class _Lint:
         self.dall = self.eval_q(np.vstack([Qu, Qb_all]))
         self.timing["sampling"] = time.perf_counter() - t0
         for name in ("coverage", "overlap", "conditioning", "task_region", "weight_region",
-                     "det_B", "equilibria"):
+                     "det_B", "equilibria", "task_inside_external", "camera_depth"):
             t1 = time.perf_counter()
             getattr(self, f"check_{name}")()
             self.timing[name] = time.perf_counter() - t1
@@ -724,8 +787,11 @@ class _Lint:
                          points=int(Q.shape[0]), min_margin_r=float(dist[i]), h=hv)
 
     # conditioning ---------------------------------------------------------------------------
-    def _refine_cond(self, q0: np.ndarray, which: str, cons_kind: str, comp: int) -> np.ndarray:
-        """Minimise the smooth singularity measure det(J J')/(tr(J J')/m)^m inside the set."""
+    def _refine_cond(self, q0: np.ndarray, which: str, cons_kind: str, comp: int,
+                     rows: slice | None = None, feature: int = -1) -> np.ndarray:
+        """Minimise the smooth singularity measure det(J J')/(tr(J J')/m)^m inside the set
+        (``rows``: a feature point's rows of J_x; ``cons_kind`` "xi"/"wi": that feature's
+        x-feedback acts / its weight region)."""
         from scipy.optimize import minimize
 
         kin = self.model.functions["kinematics"]
@@ -733,6 +799,8 @@ class _Lint:
 
         def meas(qv: np.ndarray) -> float:
             J = np.array(kin(qv)[idx])
+            if rows is not None:
+                J = J[rows]
             G = J @ J.T
             m = G.shape[0]
             tr = np.trace(G) / m
@@ -745,6 +813,11 @@ class _Lint:
             if cons_kind == "w":
                 vals = [-d["f"][0, k] for k in self.geo.f_index("wE")]
                 vals += [d["f"][0, k] for k in self.geo.f_index("wIr")]
+                return np.array(vals)
+            if cons_kind in ("xi", "wi"):
+                e, i = ("E", "I") if cons_kind == "xi" else ("wE", "wIr")
+                vals = [-d["f"][0, k] for k in self.geo.f_index(e, feature=feature)]
+                vals += [d["f"][0, k] for k in self.geo.f_index(i, feature=feature)]
                 return np.array(vals)
             return np.array([self.geo.h_sign[comp] * d["h"][0, comp]])
 
@@ -760,46 +833,93 @@ class _Lint:
             pass
         return q0
 
+    def feature_acts(self, d: dict[str, np.ndarray], i: int) -> np.ndarray:
+        """Where the x-feedback of feature i is feasible: f_Ei < 0 and every f_Iij > 0."""
+        ok = np.all(d["f"][:, self.geo.f_index("E", feature=i)] < 0, axis=1)
+        for k in self.geo.f_index("I", feature=i):
+            ok &= d["f"][:, k] > 0
+        return ok
+
     def check_conditioning(self) -> None:
         d = self.dall
         m = self.margins(d)
         w_pos = np.any(d["w"] > 0, axis=1)
-        for which, sel_mask, key in (("x", m["x_act"] | w_pos, "J_x"), ("r", m["r_act"], "J_r")):
+        jobs: list[tuple[str, np.ndarray, str, str, slice | None, int]] = [
+            ("x", m["x_act"] | w_pos, "J_x", "where x-feedback acts or w > 0", None, -1),
+            ("r", m["r_act"], "J_r", "where r-feedback acts", None, -1),
+        ]
+        if len(self.spec.features) > 1:  # each feature point's rows of J_x (Eq. 3, blocks)
+            for i in range(len(self.spec.features)):
+                jobs.append(("x", self.feature_acts(d, i) | (d["w"][:, i] > 0),
+                             f"J_x rows of feature {i}",
+                             f"where the x-feedback of feature {i} acts or w_{i} > 0",
+                             self.geo.blocks[i], i))
+        kin = self.model.functions["kinematics"]
+        for which, sel_mask, key, where, rows, feat in jobs:
             cond = f"conditioning_{which}"
             sel = np.flatnonzero(sel_mask)
-            where = ("where x-feedback acts or w > 0" if which == "x"
-                     else "where r-feedback acts")
             if sel.size == 0:
                 self.add(cond, "info", f"no sampled configuration {where}", _witness())
                 continue
-            sv = np.linalg.svd(d[key][sel], compute_uv=False)
+            Js = d["J_x" if which == "x" else "J_r"][sel]
+            if rows is not None:
+                Js = Js[:, rows, :]
+            sv = np.linalg.svd(Js, compute_uv=False)
             ratio = sv[:, -1] / np.maximum(sv[:, 0], 1e-300)
             order = np.argsort(ratio)[:3]
             best_q, best_ratio = d["q"][sel[order[0]]], float(ratio[order[0]])
             for o in order:
                 i = sel[o]
-                if which == "x":
+                if which == "x" and feat >= 0:
+                    ck = "xi" if self.feature_acts(d, feat)[i] else "wi"
+                    comp = -1
+                elif which == "x":
                     ck = "x" if m["x_act"][i] else "w"
                     comp = -1
                 else:
                     ck, comp = "r", int(np.argmax(m["sh"][i]))
-                qv = self._refine_cond(d["q"][i], which, ck, comp)
-                J = np.array(self.model.functions["kinematics"](qv)[1 if which == "x" else 3])
+                qv = self._refine_cond(d["q"][i], which, ck, comp, rows, feat)
+                J = np.array(kin(qv)[1 if which == "x" else 3])
+                if rows is not None:
+                    J = J[rows]
                 s = np.linalg.svd(J, compute_uv=False)
                 rr = float(s[-1] / max(s[0], 1e-300))
                 if rr < best_ratio:
                     best_q, best_ratio = qv, rr
-            x = np.array(self.model.functions["kinematics"](best_q)[0]).ravel()
+            x = np.array(kin(best_q)[0]).ravel()
             bad = best_ratio < self.cond_min
             n_bad = int(np.sum(ratio < self.cond_min))
+            extra, factors = self.camera_factors(which, best_q, feat)
             self.add(
                 cond, "violation" if bad else "info",
                 f"{key} sigma_min/sigma_max {'falls to' if bad else 'stays above'} "
                 f"{best_ratio:.3g} {where} (threshold {self.cond_min:g}; "
-                f"{n_bad} of {sel.size} samples below)",
+                f"{n_bad} of {sel.size} samples below){extra}",
                 _witness(best_q, x), min_ratio=best_ratio, threshold=self.cond_min,
                 samples=int(sel.size), below=n_bad,
+                **({"feature": feat} if feat >= 0 else {}), **factors,
             )
+
+    def camera_factors(self, which: str, q: np.ndarray, feature: int
+                       ) -> tuple[str, dict[str, Any]]:
+        """For an image variable, the two factors of its Jacobian at q: ``J = (dx/dp) J_p``
+        (the camera's interaction matrix restricted to the point's coordinates, times the point
+        Jacobian), each with sigma_min/sigma_max, so that a singular J_x is traced to the
+        camera or to the arm. ``("", {})`` for joint and Cartesian variables."""
+        parts = self.geo.cam_x if which == "x" else self.geo.cam_r
+        if not parts:
+            return "", {}
+        idx = [feature] if feature >= 0 else list(range(len(parts)))
+        camera, arm = [], []
+        for i in idx:
+            Jp, Cp, _ = (np.array(v) for v in parts[i](q))
+            for M, out in ((Cp, camera), (Jp, arm)):
+                sv = np.linalg.svd(M, compute_uv=False)
+                out.append(float(sv[-1] / max(sv[0], 1e-300)))
+        text = (f"; {which} = image: J = (dx/dp) J_p, sigma_min/sigma_max of the camera factor "
+                f"dx/dp {_fmt_vec(camera)}, of the point Jacobian J_p {_fmt_vec(arm)} "
+                "at the witness")
+        return text, {"camera_factor_ratio": camera, "point_jacobian_ratio": arm}
 
     # task region contains the external reference region (Remark 5(ii)) --------------------
     def _x_points(self, feature: int, center: Sequence[float], axes: Sequence[float], order: int,
@@ -837,28 +957,29 @@ class _Lint:
             frac = float(np.mean(V > 0))
             t_bad = float(np.mean(np.any(V > 0, axis=0)))
             order = np.argsort(-vx)
+            feat = f"feature {i}: " if len(self.spec.features) > 1 else ""
             if vx[order[0]] > 0:
                 bad = order[vx[order] > 0]
-                j, qw, tried = self.reachable_witness(X, bad)
+                j, qw, tried = self.reachable_witness(X, bad, feature=i)
                 jj = j if j is not None else int(order[0])
                 tw = float(self.t_grid[worst_t[jj]])
                 sev = "violation" if j is not None else "warning"
-                msg = (f"the task region does not contain the external reference region "
+                msg = (f"{feat}the task region does not contain the external reference region "
                        f"(Remark 5(ii)): f_T = {vx[jj]:.4g} > 0 on f_Er <= 0 "
                        f"({100 * frac:.2g} % of the (x, t) samples, at {100 * t_bad:.3g} % of the "
                        f"times; max over x of min over t of f_T = {always:.4g}"
                        + ("; such x lies outside the task region at every t" if always > 0 else "")
                        + ")" + ("" if j is not None else "; no such x is reachable"))
-                self.add("task_region", sev, msg, _witness(qw, X[jj], tw), f_T=float(vx[jj]),
-                         fraction=frac, fraction_of_times=t_bad, max_min_over_t=always,
-                         feature=i)
+                self.add("task_region", sev, msg, _witness(qw, self.wx(qw, X[jj], i), tw),
+                         f_T=float(vx[jj]), fraction=frac, fraction_of_times=t_bad,
+                         max_min_over_t=always, feature=i)
             else:
-                j, qw, _ = self.reachable_witness(X, order)
+                j, qw, _ = self.reachable_witness(X, order, feature=i)
                 jj = j if j is not None else int(order[0])
                 self.add("task_region", "info",
-                         f"the task region contains the external reference region at all "
+                         f"{feat}the task region contains the external reference region at all "
                          f"{self.t_grid.size} sampled times; largest f_T there {vx[jj]:.4g}",
-                         _witness(qw, X[jj], float(self.t_grid[worst_t[jj]])),
+                         _witness(qw, self.wx(qw, X[jj], i), float(self.t_grid[worst_t[jj]])),
                          f_T=float(vx[jj]), feature=i)
 
     # weight regions inside the reference regions (Eq. 47, B.6) -----------------------------
@@ -877,7 +998,7 @@ class _Lint:
             kr = geo.f_index("Er", feature=i)[0]
             ext_bad = (F[:, kr] > 0) & (W[:, i] > 0)
             self._weight_finding(
-                X, ext_bad, F[:, kr], W[:, i], dPE[:, i], wt.beyond_reference_region,
+                i, X, ext_bad, F[:, kr], W[:, i], dPE[:, i], wt.beyond_reference_region,
                 f"external weight region of feature {i}: w > 0 outside the reference region "
                 "f_Er <= 0 (Eq. 47: x_d must be constant where f_Er >= 0)",
                 "dP_E/dx", descending=True,
@@ -892,7 +1013,8 @@ class _Lint:
                 kir = geo.f_index("Ir", feature=i, index=j)[0]
                 bad = (F[:, kir] <= 0) & (W[:, i] > 0)
                 self._weight_finding(
-                    Xi, bad, -F[:, kir], W[:, i], dPI[:, j], reg.weight.beyond_reference_region,
+                    i, Xi, bad, -F[:, kir], W[:, i], dPI[:, geo.internal_flat[(i, j)]],
+                    reg.weight.beyond_reference_region,
                     f"internal weight region {j} of feature {i}: w > 0 inside the internal "
                     "reference region f_Ir <= 0 (Eq. 47)", "dP_I/dx", descending=False,
                     ok_msg=f"internal weight region {j} of feature {i}: w = 0 wherever f_Ir <= 0",
@@ -907,18 +1029,28 @@ class _Lint:
                       for ft in self.spec.features)
         if both.size:
             i = both[np.argmax(np.max(d["w"][both], axis=1))]
+            extra: dict[str, Any] = {}
+            note = ""
+            if len(self.spec.features) > 1:  # which feature points have w_i > 0 there
+                feats = [k for k in range(len(self.spec.features))
+                         if np.any(d["w"][both, k] > 0)]
+                extra["features"] = feats
+                note = ("; w_i > 0 for feature(s) " + ", ".join(map(str, feats))
+                        + ": with several feature points (B.6) needs every w_i = 0 wherever "
+                        "r-feedback acts, including where r-feedback serves another point")
             self.add("weight_region", "warning" if opt_out else "violation",
                      f"w > 0 where r-feedback acts at {both.size} of {m['r_act'].size} samples "
                      f"(B.6: x_a and Delta eps_r non-zero together; max w = "
-                     f"{float(np.max(d['w'][i])):.4g})",
-                     _witness(d["q"][i], d["x"][i]), samples=int(both.size))
+                     f"{float(np.max(d['w'][i])):.4g}){note}",
+                     _witness(d["q"][i], d["x"][i]), samples=int(both.size), **extra)
         else:
             lo = d["w"][m["r_act"]]
             self.add("weight_region", "info",
                      f"w = 0 wherever r-feedback acts ({int(m['r_act'].sum())} samples; B.6)",
                      _witness(), max_w_where_r_acts=float(lo.max()) if lo.size else 0.0)
 
-    def _weight_finding(self, X: np.ndarray, bad: np.ndarray, depth: np.ndarray, w: np.ndarray,
+    def _weight_finding(self, feature: int, X: np.ndarray, bad: np.ndarray, depth: np.ndarray,
+                        w: np.ndarray,
                         grad: np.ndarray, opt_out: bool, what: str, gname: str,
                         descending: bool, ok_msg: str) -> None:
         idx = np.flatnonzero(bad)
@@ -928,18 +1060,19 @@ class _Lint:
             pos = np.flatnonzero(w > 0)
             if pos.size:
                 k = pos[np.argmax(depth[pos])]
-                _, qk, _ = self.reachable_witness(X, np.array([k]))
+                _, qk, _ = self.reachable_witness(X, np.array([k]), feature=feature)
                 self.add("weight_region", "info",
                          f"{ok_msg} ({X.shape[0]} samples; the w > 0 sample closest to the "
                          f"reference boundary has {fname} = {float(fval[k]):.4g})",
-                         _witness(qk, X[k]), closest=float(fval[k]))
+                         _witness(qk, self.wx(qk, X[k], feature)), closest=float(fval[k]),
+                         feature=feature)
             else:
                 self.add("weight_region", "info", f"{ok_msg} (w = 0 on all samples)",
                          _witness())
             return
         # witness: the largest w (then the deepest outside); the extent is reported separately
         order = idx[np.lexsort((-depth[idx], -np.round(w[idx], 6)))]
-        j, qw, _ = self.reachable_witness(X, order)
+        j, qw, _ = self.reachable_witness(X, order, feature=feature)
         jj = j if j is not None else int(order[0])
         g = int(idx[np.argmax(grad[idx])])
         wg = int(idx[np.argmax(w[idx] * grad[idx])])
@@ -954,17 +1087,20 @@ class _Lint:
             f"w > 0 (there w = {float(w[g]):.3g}), max w |{gname}| = "
             f"{float(w[wg] * grad[wg]):.4g} (the terms of (B.5) that (B.6) cancels are not "
             "zero there)",
-            _witness(qw, X[jj]), samples=int(idx.size), f_ref=float(fval[jj]),
-            w=float(w[jj]), f_ref_extent=float(fval[far]), max_grad=float(grad[g]),
-            max_grad_x=X[g].tolist(), max_w_grad=float(w[wg] * grad[wg]),
-            opt_out=bool(opt_out),
+            _witness(qw, self.wx(qw, X[jj], feature)), samples=int(idx.size),
+            f_ref=float(fval[jj]), w=float(w[jj]), f_ref_extent=float(fval[far]),
+            max_grad=float(grad[g]), max_grad_x=X[g].tolist(), max_w_grad=float(w[wg] * grad[wg]),
+            opt_out=bool(opt_out), feature=feature,
         )
 
     # det(I - J^+ A J) of Eq. (53) ---------------------------------------------------------
-    def _det(self, X: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _det(self, X: np.ndarray, T: np.ndarray, feature: int = 0
+             ) -> tuple[np.ndarray, np.ndarray]:
+        """det(I - A(x, t)) and the weight w of ``feature`` (A is block diagonal, Eq. 52: with
+        the other feature points where their A blocks vanish, this is feature's factor)."""
         _, _, A, W = self.ev(self.geo.f_xt, X, T[:, None])
         A = A.reshape(-1, self.nx, self.nx)
-        return np.linalg.det(np.eye(self.nx)[None] - A), np.max(W, axis=1)
+        return np.linalg.det(np.eye(self.nx)[None] - A), W[:, feature]
 
     def check_det_B(self) -> None:
         per = max(64, self.samples // 10)
@@ -976,15 +1112,17 @@ class _Lint:
                        reg.weight.semi_axes, reg.order, reg.weight.kappa)
                       for j, reg in enumerate(ft.internal)]
             for name, c, axes, order, kw in bands:
-                self._det_band(name, self._x_points(i, c, axes, order, kw, 1.0, per))
+                self._det_band(name, self._x_points(i, c, axes, order, kw, 1.0, per), i)
 
-    def _det_band(self, name: str, X: np.ndarray) -> None:
+    def _det_band(self, name: str, X: np.ndarray, feature: int) -> None:
         """det(I - A) on one weight band (where dw/dx != 0) for t over one period, the smallest
-        few refined by Nelder-Mead over (x, t) staying where w > 0."""
+        few refined by Nelder-Mead over (x_i, t) staying where w_i > 0 (the other feature points
+        at their external centres, where their blocks of A vanish)."""
         from scipy.optimize import minimize
 
+        blk = self.geo.blocks[feature]
         XX, TT = self._xt_grid(X)
-        D, W = self._det(XX, TT)
+        D, W = self._det(XX, TT, feature)
         pos = W > 0
         if not np.any(pos):
             self.add("det_B", "info", f"{name}: w = 0 on every sample (B = I)", _witness())
@@ -993,22 +1131,31 @@ class _Lint:
         order = np.argsort(D)[:3]
         cand_x, cand_t, cand_d = list(XX[order]), list(TT[order]), list(D[order])
 
-        def obj(z: np.ndarray) -> float:
-            dd, ww = self._det(z[None, :self.nx], z[self.nx:])
-            return float(dd[0]) if ww[0] > 0 else 10.0
+        nb = blk.stop - blk.start
+
+        def full(z: np.ndarray, base: np.ndarray) -> np.ndarray:
+            x = base.copy()
+            x[blk] = z[:nb]
+            return x
 
         for o in order:
-            z0 = np.concatenate([XX[o], [TT[o]]])
+            base = XX[o]
+
+            def obj(z: np.ndarray, base: np.ndarray = base) -> float:
+                dd, ww = self._det(full(z, base)[None, :], z[nb:], feature)
+                return float(dd[0]) if ww[0] > 0 else 10.0
+
+            z0 = np.concatenate([XX[o][blk], [TT[o]]])
             res = minimize(obj, z0, method="Nelder-Mead",
                            options={"xatol": 1e-9, "fatol": 1e-12, "maxiter": 300})
             if res.fun < 10.0:
-                cand_x.append(res.x[:self.nx])
-                cand_t.append(float(np.mod(res.x[self.nx], self.period)))
+                cand_x.append(full(res.x, base))
+                cand_t.append(float(np.mod(res.x[nb], self.period)))
                 cand_d.append(float(res.fun))
         CX, CT, CD = np.array(cand_x), np.array(cand_t), np.array(cand_d)
         frac = float(np.mean(D[pos] <= self.det_margin))
         frac0 = float(np.mean(D[pos] <= 0))
-        j, qw, _ = self.reachable_witness(CX, np.argsort(CD))
+        j, qw, _ = self.reachable_witness(CX, np.argsort(CD), feature=feature)
         jj = j if j is not None else int(np.argmin(CD))
         if CD[jj] <= self.det_margin:
             sev = "violation" if j is not None else "warning"
@@ -1018,14 +1165,188 @@ class _Lint:
                 f"{self.det_margin:g}, the matrix inverted in Eq. (53) is singular or nearly so "
                 f"({100 * frac:.2g} % of the (x, t) samples with w > 0 <= {self.det_margin:g}, "
                 f"{100 * frac0:.2g} % <= 0)" + ("" if j is not None else "; not at a reachable x"),
-                _witness(qw, CX[jj], CT[jj]), det_B=float(CD[jj]), threshold=self.det_margin,
-                fraction_below=frac, fraction_nonpositive=frac0, band=name,
+                _witness(qw, self.wx(qw, CX[jj], feature), CT[jj]), det_B=float(CD[jj]),
+                threshold=self.det_margin, fraction_below=frac, fraction_nonpositive=frac0,
+                band=name, feature=feature,
             )
         else:
             self.add("det_B", "info",
                      f"{name}: det(I - J_x^+ A J_x) >= {CD[jj]:.4g} > {self.det_margin:g} over "
-                     "one period", _witness(qw, CX[jj], CT[jj]), det_B=float(CD[jj]),
-                     threshold=self.det_margin, band=name)
+                     "one period", _witness(qw, self.wx(qw, CX[jj], feature), CT[jj]),
+                     det_B=float(CD[jj]), threshold=self.det_margin, band=name, feature=feature)
+
+    # x-feedback only where x is feasible (cameras: inside the field of view) --------------
+    def check_task_inside_external(self) -> None:
+        """The task region (where P_T of Eq. 39 has a gradient, f_T < 0 of Eq. 27) must lie
+        inside the external x-region f_E <= 0 (Eq. 20): outside it x is not feasible (not
+        measured: outside the field of view), yet P_T would give x-feedback there. Samples: the
+        box [lower, upper] that contains every task region (Eq. 27), and a shell just outside
+        f_E = 0, at every sampled t; x-feedback acts where Delta eps_x of the feature (Eq. 41,
+        the model's potential_x with x_d(x, t) of Eq. 49) is non-zero."""
+        rng = self.rng_camera
+        per = max(64, self.samples // 8)
+        geo = self.geo
+        pot = self.model.functions["potential_x"]
+        multi = len(self.spec.features) > 1
+        units = self.spec.x.units
+        for i, ft in enumerate(self.spec.features):
+            e, task = ft.external, ft.task
+            blk = geo.blocks[i]
+            dim = blk.stop - blk.start
+            lo, hi = np.array(task.lower), np.array(task.upper)
+            U = lo + (hi - lo) * rng.random((per, dim))
+            dirs = _superellipse_dirs(rng, per, dim, e.order)
+            sh = 1.0 + 10.0 ** rng.uniform(-9, -1, per)  # a shell just outside f_E = 0
+            B = np.array(e.center) + sh[:, None] * np.array(e.semi_axes) * dirs
+            X = np.zeros((2 * per, self.nx))
+            for k, f2 in enumerate(self.spec.features):
+                X[:, geo.blocks[k]] = np.array(f2.external.center)
+            X[:, blk] = np.vstack([U, B])
+            # and the images of the joint samples: reachable, with their q known
+            Xq = self.dall["x"]
+            X = np.vstack([X, Xq])
+            known = np.full(X.shape[0], -1)
+            known[2 * per:] = np.arange(Xq.shape[0])
+            F = self.ev(geo.f_x, X)[0]
+            kE = geo.f_index("E", feature=i)[0]
+            fE = F[:, kE]
+            # distance outside f_E = 0 along the ray from the centre: x - c = s a u with
+            # f_E + 1 = s^n, so the excess is |x - c| (1 - 1/s)
+            rad = np.linalg.norm(X[:, blk] - np.array(e.center), axis=1)
+            with np.errstate(invalid="ignore"):
+                dist = np.where(fE > 0, rad * (1 - (fE + 1) ** (-1.0 / e.order)), 0.0)
+            XX, TT = self._xt_grid(X)
+            fT, xd, _, _ = self.ev(geo.f_xt, XX, TT[:, None])
+            de = self.ev(pot, XX, xd)[1][:, blk]
+            act = (np.linalg.norm(de, axis=1) > 0).reshape(X.shape[0], self.t_grid.size)
+            fT = fT[:, i].reshape(X.shape[0], self.t_grid.size)
+            out = fE > 0
+            bad_xt = act & out[:, None]
+            feat = f"feature {i}: " if multi else ""
+            if np.any(bad_xt):
+                bad = np.flatnonzero(np.any(bad_xt, axis=1))
+                order = bad[np.argsort(-dist[bad])]
+                # how far the x-feedback reaches along the deepest sample's ray (bisection)
+                k0 = int(order[0])
+                t0 = float(self.t_grid[int(np.flatnonzero(bad_xt[k0])[0])])
+                reach = self._reach_along_ray(X[k0], i, t0, float(dist[k0]))
+                j, qw, _ = self.reachable_witness(X, order, feature=i)
+                if j is None and np.any(known[bad] >= 0):  # a joint sample, deepest outside
+                    kb = bad[known[bad] >= 0]
+                    j = int(kb[np.argmax(dist[kb])])
+                    qw = self.dall["q"][known[j]]
+                jj = j if j is not None else int(order[0])
+                tk = int(np.flatnonzero(bad_xt[jj])[np.argmin(fT[jj, bad_xt[jj]])])
+                tw = float(self.t_grid[tk])
+                den = np.linalg.norm(de.reshape(X.shape[0], -1, dim), axis=2)
+                dew = float(den[jj, tk])
+                demax = float(np.max(np.where(bad_xt, den, 0.0)))
+                t_frac = float(np.mean(np.any(bad_xt, axis=0)))
+                image = self.spec.x.kind == "image"
+                sev = "violation" if (j is not None and image) else "warning"
+                why = ("outside the camera's field of view x is not measured, so this feedback "
+                       "jumps to zero at f_E = 0" if image else
+                       "x is computed from q there, but Eq. (20) makes f_E <= 0 the region "
+                       "where x-feedback is feasible (e.g. away from a singularity of J_x)")
+                self.add(
+                    "task_inside_external", sev,
+                    f"{feat}x-feedback acts where x is not feasible: the task region (f_T < 0, "
+                    f"where P_T of Eq. 39 has a gradient) reaches outside the external region "
+                    f"f_E <= 0 by up to {max(reach, float(dist[k0])):.4g} {units} (along the ray "
+                    f"from its centre), at {100 * t_frac:.3g} % of the times; witness f_E = "
+                    f"{fE[jj]:.4g}, f_T = {fT[jj, tk]:.4g}, |Delta eps_x| = {dew:.4g} (max "
+                    f"{demax:.4g} among the samples outside); {why}"
+                    + ("" if j is not None else "; no such x is reachable"),
+                    _witness(qw, self.wx(qw, X[jj], i), tw), feature=i, f_E=float(fE[jj]),
+                    f_T=float(fT[jj, tk]), de_x=dew, de_x_max=demax,
+                    depth=max(reach, float(dist[k0])), fraction_of_times=t_frac,
+                )
+            else:
+                inside = fT < 0
+                cand = np.flatnonzero(np.any(inside, axis=1))
+                if cand.size == 0:  # pragma: no cover - x_d itself is inside the task region
+                    self.add("task_inside_external", "info", f"{feat}no sample inside the task "
+                             "region", _witness(), feature=i)
+                    continue
+                k = cand[np.argmax(fE[cand])]
+                self.add(
+                    "task_inside_external", "info",
+                    f"{feat}the task region lies inside the external region at all "
+                    f"{self.t_grid.size} sampled times (x-feedback only where x is feasible); "
+                    f"largest f_E where f_T < 0: {fE[k]:.4g}",
+                    _witness(None, X[k]), feature=i, f_E=float(fE[k]),
+                )
+
+    def _reach_along_ray(self, x0: np.ndarray, feature: int, t: float, start: float) -> float:
+        """Distance beyond f_E = 0, along the ray from the external centre through x0, up to
+        which Delta eps_x of ``feature`` is non-zero at time t (bisection on the ray)."""
+        e = self.spec.features[feature].external
+        blk = self.geo.blocks[feature]
+        c = np.array(e.center)
+        u = x0[blk] - c
+        rad = float(np.linalg.norm(u))
+        if rad == 0:  # pragma: no cover - the centre is inside f_E <= 0
+            return start
+        u = u / rad
+        # the boundary f_E = 0 along u: |x - c| = 1 / (sum (u_k / a_k)^n)^(1/n)
+        s_b = float(np.sum(np.abs(u / np.array(e.semi_axes)) ** e.order)) ** (-1.0 / e.order)
+        pot = self.model.functions["potential_x"]
+
+        def acts(dist: float) -> bool:
+            x = x0.copy()
+            x[blk] = c + (s_b + dist) * u
+            xd = np.array(self.model.functions["desired"](x, t)[0]).ravel()
+            return bool(np.linalg.norm(np.array(pot(x, xd)[1]).ravel()[blk]) > 0)
+
+        lo, hi = start, max(2 * start, 1e-9 * self.x_scale)
+        while acts(hi) and hi < 10 * self.x_scale:
+            lo, hi = hi, 2 * hi
+        for _ in range(50):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if acts(mid) else (lo, mid)
+        return lo
+
+    def check_camera_depth(self) -> None:
+        """A pinhole camera images a point behind it too (mirrored): where x-feedback (or
+        r-feedback, for an image r) acts, every point must be in front of the camera, depth
+        Z > 0 in the camera frame. Checked on the joint and boundary samples."""
+        d = self.dall
+        Zx, Zr = self.ev(self.geo.depth, d["q"])
+        m = self.margins(d)
+        checked = False
+        for sym, tv in (("x", self.spec.x), ("r", self.spec.r)):
+            if tv.kind != "image" or tv.camera is None or tv.camera.model != "pinhole":
+                continue
+            checked = True
+            if sym == "x":
+                sets = [(self.feature_acts(d, i) | (d["w"][:, i] > 0), Zx[:, i],
+                         f"x-feedback of feature {i} acts or w_{i} > 0", i)
+                        for i in range(len(self.spec.features))]
+            else:
+                sets = [(m["r_act"], Zr[:, 0], "r-feedback acts", -1)]
+            for acting, Z, where, feat in sets:
+                sel = np.flatnonzero(acting)
+                if sel.size == 0:
+                    self.add("camera_depth", "info", f"{sym}: no sample where {where}",
+                             _witness())
+                    continue
+                k = sel[np.argmin(Z[sel])]
+                bad = int(np.sum(Z[sel] <= 0))
+                extra = {"feature": feat} if feat >= 0 else {}
+                if bad:
+                    self.add("camera_depth", "violation",
+                             f"{sym}: the point is behind the camera (depth Z = {Z[k]:.4g} m <= 0) "
+                             f"where {where}: its mirrored image lies in the region ({bad} of "
+                             f"{sel.size} samples)", _witness(d["q"][k], d["x"][k]),
+                             depth=float(Z[k]), samples=int(sel.size), behind=bad, **extra)
+                else:
+                    self.add("camera_depth", "info",
+                             f"{sym}: every point is in front of the camera where {where} "
+                             f"(smallest depth {Z[k]:.4g} m, {sel.size} samples)",
+                             _witness(d["q"][k], d["x"][k]), depth=float(Z[k]),
+                             samples=int(sel.size), **extra)
+        if not checked:
+            self.add("camera_depth", "info", "no pinhole camera (nothing to check)", _witness())
 
     # equilibria and plateaus -------------------------------------------------------------
     def _eq(self, Q: np.ndarray, T: np.ndarray) -> list[np.ndarray]:

@@ -377,3 +377,182 @@ def test_the_lint_is_deterministic_and_validates_its_options():
         lint(model, unstable_severity="fatal")
     strict = lint(model, samples=1000, unstable_severity="violation")
     assert "equilibrium" in _violated(strict)
+
+
+# -- cameras and several feature points (issue 3) ------------------------------------------------
+# tests/lint_specs/image_fov.yaml (Sec. 5.2: x = image, affine camera; r = p, matched regions),
+# pinhole_behind.yaml (a tilted pinhole camera) and two_points.yaml (m = 2, 4-link arm). The
+# witnesses are checked with hand-written kinematics and cameras.
+CAMERA_NAMES = ("image_fov", "pinhole_behind", "two_points")
+_cam_cache: dict[str, tuple[object, LintReport, float]] = {}
+
+
+def _run_cam(name: str) -> tuple[object, LintReport, float]:
+    if name not in _cam_cache:
+        model = build(load_spec(str(LINT_SPECS / f"{name}.yaml")))
+        t0 = time.perf_counter()
+        rep = lint(model, samples=4000 if name == "image_fov" else 2000)
+        _cam_cache[name] = (model, rep, time.perf_counter() - t0)
+    return _cam_cache[name]
+
+
+def _planar_points(model, q) -> list[np.ndarray]:
+    """End points of every link of a planar chain (x along each link), by hand."""
+    out, p, phi = [], np.zeros(2), 0.0
+    for link, qi in zip(model.spec.robot.links, q, strict=True):
+        phi += qi
+        p = p + link.length * np.array([math.cos(phi), math.sin(phi)])
+        out.append(p)
+    return out
+
+
+def _planar_jac(model, q, upto: int) -> np.ndarray:
+    """d p_upto / dq for a planar chain: column k = sum_{j >= k, j < upto} l_j (-sin, cos)."""
+    phis = np.cumsum(q)
+    ls = [lk.length for lk in model.spec.robot.links]
+    J = np.zeros((2, len(q)))
+    for k in range(upto):
+        for j in range(k, upto):
+            J[:, k] += ls[j] * np.array([-math.sin(phis[j]), math.cos(phis[j])])
+    return J
+
+
+def _affine(cam, p) -> np.ndarray:  # x = diag(scale) Rot(rotation) p + offset
+    c, s = math.cos(cam.rotation), math.sin(cam.rotation)
+    return np.diag(cam.scale) @ np.array([[c, -s], [s, c]]) @ np.asarray(p) + np.array(cam.offset)
+
+
+def _se(x, c, a, n) -> float:  # Eqs. (22), (23), (34)
+    return float(np.sum(((np.asarray(x) - np.asarray(c)) / np.asarray(a)) ** n) - 1)
+
+
+def _f_task_block(model, x_full, t, i) -> float:  # Eq. (27) for feature i
+    task = model.spec.features[i].task
+    xd = np.array(model["desired"](x_full, t)[0]).ravel()
+    blk = slice(2 * i, 2 * i + 2)
+    x, d = np.asarray(x_full)[blk], xd[blk]
+    xb = np.where(x <= d, task.lower, task.upper)
+    return float(np.sum((x - d) ** 2 / (xb - d) ** 2) - 1)
+
+
+@pytest.mark.parametrize("name", CAMERA_NAMES)
+def test_camera_and_multi_point_reports(name):
+    _, rep, wall = _run_cam(name)
+    assert wall < 20.0
+    assert {f.condition for f in rep.findings} == set(CONDITIONS)
+    d = json.loads(json.dumps(rep.as_dict()))
+    assert d["ok"] is rep.ok
+    for f in rep.findings:
+        assert set(f.witness) == {"q", "x", "t"}
+
+
+def test_the_task_region_of_sec_5_2_reaches_outside_the_field_of_view():
+    """The printed task region (x_b = -1.72/1.78 V, -1.45/2.25 V) reaches 0.15 V beyond the
+    field of view (h in [-2.07, 1.63] V, v in [-1.30, 2.40] V): x-feedback where the camera does
+    not see the tip. Witness: hand kinematics and camera; the depth by hand along rays."""
+    model, rep, _ = _run_cam("image_fov")
+    f = _one(rep, "task_inside_external", "violation")
+    q, x, t = np.array(f.witness["q"]), np.array(f.witness["x"]), f.witness["t"]
+    cam = model.spec.x.camera
+    np.testing.assert_allclose(_affine(cam, _planar_points(model, q)[-1]), x, atol=1e-9)
+    e = _ext(model)
+    assert _se(x, e.center, e.semi_axes, e.order) > 0  # outside the field of view
+    assert _f_task_block(model, x, t, 0) < 0  # inside the task region: P_T has a gradient
+    # outside f_E, w = 0 (c = 1.2 V < a), so x_d = x_c and the task region is fixed there: its
+    # farthest excursion beyond f_E = 0 along rays from the centre, by hand
+    task = model.spec.features[0].task
+    xc = np.array(model.spec.features[0].trajectory.constant)
+    th = np.linspace(0, 2 * np.pi, 20000, endpoint=False)
+    u = np.stack([np.cos(th), np.sin(th)], axis=1)
+    semi = np.where(u < 0, xc - np.array(task.lower), np.array(task.upper) - xc)
+    B = xc + u * semi  # boundary of the task ellipse (Eq. 27, per-side semi-axes)
+    rad = np.linalg.norm(B - np.array(e.center), axis=1)
+    fe = np.sum(((B - np.array(e.center)) / np.array(e.semi_axes)) ** e.order, axis=1)
+    excess = np.where(fe > 1, rad * (1 - fe ** (-1 / e.order)), 0).max()
+    assert excess == pytest.approx(0.15, abs=2e-3)
+    assert f.measured["depth"] == pytest.approx(excess, rel=5e-3)
+
+
+def test_image_jacobian_factors_and_matched_overlap():
+    """conditioning_x splits J_x = (dx/dp) J_p: the affine camera factor has sigma ratio
+    25/28 (its scales); the overlap margins at the x-boundaries are at least the matched margin
+    (an independent check of regfb_codegen.matching by the lint's own region functions)."""
+    model, rep, _ = _run_cam("image_fov")
+    c = rep.by_condition("conditioning_x")[0]
+    assert c.measured["camera_factor_ratio"] == pytest.approx([25 / 28], rel=1e-12)
+    q = np.array(c.witness["q"])
+    s = np.linalg.svd(_planar_jac(model, q, 2), compute_uv=False)
+    assert c.measured["point_jacobian_ratio"][0] == pytest.approx(s[-1] / s[0], rel=1e-9)
+    by = {f.measured["boundary"]: f for f in rep.by_condition("overlap") if "boundary" in f.measured}
+    for label, rec in (("desired.external[0].f_E", model.spec.matched[0]),
+                       ("desired.internal[0].f_I", model.spec.matched[1])):
+        f = by[label]
+        assert f.severity == "info"
+        assert f.measured["min_margin_r"] >= 0.9 * min(rec.margin)
+
+
+def test_a_point_behind_a_pinhole_camera_is_found():
+    model, rep, _ = _run_cam("pinhole_behind")
+    f = _one(rep, "camera_depth", "violation")
+    q, x = np.array(f.witness["q"]), np.array(f.witness["x"])
+    cam = model.spec.x.camera
+    # hand: R = Rz Ry Rx, depth Z = (R e3) . (p - o), image [f X/Z + c]
+    r, p_, y = cam.rpy
+    Rz = np.array([[math.cos(y), -math.sin(y), 0], [math.sin(y), math.cos(y), 0], [0, 0, 1]])
+    Ry = np.array([[math.cos(p_), 0, math.sin(p_)], [0, 1, 0], [-math.sin(p_), 0, math.cos(p_)]])
+    Rx = np.array([[1, 0, 0], [0, math.cos(r), -math.sin(r)], [0, math.sin(r), math.cos(r)]])
+    R = Rz @ Ry @ Rx
+    tip = np.append(_planar_points(model, q)[-1], 0.0)
+    pc = R.T @ (tip - np.array(cam.position))
+    assert pc[2] == pytest.approx(f.measured["depth"], abs=1e-12)
+    assert pc[2] < 0 and tip[0] < 0.3 - 0.25 * math.tan(math.pi / 6) + 1e-12
+    img = np.array([cam.focal[0] * pc[0] / pc[2] + cam.principal[0],
+                    cam.focal[1] * pc[1] / pc[2] + cam.principal[1]])
+    np.testing.assert_allclose(img, x, rtol=1e-12)
+    e = _ext(model)
+    assert _se(x, e.center, e.semi_axes, e.order) < 0  # the mirrored image is in the region
+
+
+def test_several_feature_points_are_checked_per_point():
+    """m = 2: the seeded defect (feature 1's task region misses its reference region) is
+    reported for feature 1 with a reachable witness (only that point is targeted by the inverse
+    kinematics); J_x is checked whole and per point; A of Eq. 52 per point in det_B."""
+    model, rep, _ = _run_cam("two_points")
+    assert [type(r).__name__ for r in model.spec.reaching] == ["JointRegion", "JointRegion"]
+    tr = {f.measured["feature"]: f for f in rep.by_condition("task_region")}
+    assert tr[0].severity == "info" and tr[1].severity == "violation"
+    f = tr[1]
+    q, x, t = np.array(f.witness["q"]), np.array(f.witness["x"]), f.witness["t"]
+    p1, p2 = _planar_points(model, q)[1], _planar_points(model, q)[3]
+    np.testing.assert_allclose(np.concatenate([p1, p2]), x, atol=1e-9)
+    e1 = model.spec.features[1].external
+    assert _se(x[2:], e1.center, np.array(e1.semi_axes) * e1.kappa, e1.order) <= 1e-12
+    assert _f_task_block(model, x, t, 1) == pytest.approx(f.measured["f_T"], abs=1e-9)
+    assert _f_task_block(model, x, t, 1) > 0
+    # labels name the feature point
+    names = {g.measured.get("boundary") for g in rep.by_condition("overlap")}
+    assert "desired[0].external[0].f_E" in names and "desired[0].internal[0].f_I" in names
+    # conditioning: the whole J_x (4 x 4, singular at q4 = 0) and each point's rows
+    cx = rep.by_condition("conditioning_x")
+    whole = [g for g in cx if "feature" not in g.measured]
+    assert len(whole) == 1 and whole[0].severity == "violation"
+    qw = np.array(whole[0].witness["q"])
+    J = np.vstack([_planar_jac(model, qw, 2), _planar_jac(model, qw, 4)])
+    sv = np.linalg.svd(J, compute_uv=False)
+    assert sv[-1] / sv[0] == pytest.approx(whole[0].measured["min_ratio"], rel=1e-6, abs=1e-12)
+    assert abs(math.sin(qw[3])) < 1e-6
+    rows0 = [g for g in cx if g.measured.get("feature") == 0]
+    assert len(rows0) == 1 and rows0[0].severity == "info"
+    q0 = np.array(rows0[0].witness["q"])
+    s0 = np.linalg.svd(_planar_jac(model, q0, 2), compute_uv=False)
+    assert s0[-1] / s0[0] == pytest.approx(rows0[0].measured["min_ratio"], rel=1e-6)
+    # det_B per feature point: det(I - A_i) of the block of Eq. (52) at the witness
+    for g in rep.by_condition("det_B"):
+        i = g.measured["feature"]
+        A = np.array(model["desired"](g.witness["x"], g.witness["t"])[2])
+        blk = slice(2 * i, 2 * i + 2)
+        assert np.linalg.det(np.eye(2) - A[blk, blk]) == pytest.approx(g.measured["det_B"],
+                                                                       abs=1e-9)
+    # B.6 with two points: w_1 > 0 where the r-feedback of feature 0's regions acts
+    b6 = [g for g in rep.by_condition("weight_region") if "B.6" in g.message]
+    assert b6[0].severity == "violation" and b6[0].measured["features"] == [1]
