@@ -37,7 +37,12 @@ Conditions (finding ``condition`` names), each finding with a witness ``{q, x, t
     margin is reported. Violation: margin <= ``overlap_min``.
 ``conditioning_x``, ``conditioning_r``
     ``sigma_min/sigma_max`` of J_x where x-feedback acts or w > 0, of J_r where r-feedback acts,
-    sampled then minimised locally (SLSQP inside the set). Violation: below ``cond_min``.
+    sampled then minimised locally (SLSQP inside the set). Violation: below ``cond_min``. With
+    several feature points also the rows of J_x of each point where that point's x-feedback acts
+    or ``w_i > 0`` (measured ``feature``). For an image variable the witness's Jacobian is split
+    as ``J = (dx/dp) J_p``, the camera's interaction matrix restricted to the point's coordinates
+    times the point Jacobian, each with its ratio (``camera_factor_ratio``,
+    ``point_jacobian_ratio``), so that a singular J_x is traced to the camera or to the arm.
 ``task_region``
     Remark 5(ii): ``f_Ti(x; x_d(x, t)) <= 0`` on the external reference region ``f_Eri <= 0``
     (its boundary and interior) for t over one period. Violation: ``f_T > 0`` at a reachable x
@@ -46,7 +51,9 @@ Conditions (finding ``condition`` names), each finding with a witness ``{q, x, t
 ``weight_region``
     Eq. (47) / (B.6): ``w = 0`` wherever ``f_Er > 0`` and wherever ``f_Ir <= 0`` (x-space samples
     of the weight and reference regions and the images of the joint samples), and ``w = 0``
-    wherever r-feedback acts. Violation, or "warning" when the region opts out with
+    wherever r-feedback acts (with several feature points every ``w_i``: the cross term
+    ``x_a' J_x^+' J_r' Delta eps_r`` of (B.5) couples all points to the one r). Violation, or
+    "warning" when the region opts out with
     ``weight.beyond_reference_region: true``, with the measured consequence: the largest
     ``|dP_E/dx|`` of (35) (``|dP_Iij/dx|`` of (38)) where w > 0 outside (inside) the reference
     region, and the largest ``w |dP/dx|``.
@@ -68,12 +75,39 @@ Conditions (finding ``condition`` names), each finding with a witness ``{q, x, t
     (``unstable_severity``); no negative curvature and U rising all around is a spurious local
     minimum, a violation; U level or falling nearby is flat ground (counted under ``plateau``).
     A message says when the r- and x-terms cancel each other rather than both vanish.
+``task_inside_external``
+    x-feedback only where x is feasible: the task region (``f_Ti < 0``, where ``P_Ti`` of (39)
+    has a gradient) must lie inside the external region ``f_Ei <= 0`` of Eq. (20), else the
+    controller asks for x-feedback where x is not measured (outside a camera's field of view:
+    measured x-feedback would jump to zero at ``f_E = 0``). Samples: the box ``[lower, upper]``
+    that contains every task region, a shell just outside ``f_E = 0`` and the images of the joint
+    samples, at every sampled t; x-feedback acts where the feature's ``Delta eps_x`` (the model's
+    ``potential_x`` with ``x_d(x, t)``) is non-zero. The reach beyond ``f_E = 0`` is measured
+    along the ray from the region's centre (bisection). Violation for an image x (a reachable
+    witness), "warning" for a Cartesian or joint x (x is computed from q there, but Eq. 20 makes
+    ``f_E <= 0`` the feasible part, e.g. away from a singularity of J_x) or when no such x is
+    reachable. (Inside an internal region ``f_I <= 0`` the product of Eq. (40) masks ``P_T``.)
+``camera_depth``
+    a pinhole camera images points behind it too (mirrored): wherever x-feedback of a point acts
+    or ``w_i > 0`` (and, for an image r, wherever r-feedback acts) the point must be in front of
+    the camera, depth ``Z > 0`` in the camera frame. Violation: a joint or boundary sample with
+    ``Z <= 0`` there.
 ``plateau``
     the uniform samples (t = 0) with ``|g| < plateau_rel * g_ref`` away from x_d, with the search
     end points on flat ground, split into connected pieces of the joint window: "warning" with
     the extent of each piece of at least 3 members (the arm must coast across it; e.g. the band
     after the joint region of the 5.1 spec, where ``P_R`` and ``P_E`` both have zero slope for
     N = 4, or a part of the reference region outside the task region).
+
+Every x-space check is done per feature point i (findings carry ``measured["feature"]``); with
+several points the x-space samples put the other points at their external centres (where their
+weights are 1 and their blocks of A vanish) and the witness's inverse kinematics targets only
+point i (the others go where the arm takes them, :meth:`_Lint.wx`). Region labels are
+``desired.external[0].f_E`` for one point and ``desired[i].external[0].f_E`` for several.
+Image variables need nothing else: every check works on the model's functions and on the region
+functions in image coordinates, and the tolerances in x scale with the size of the x-regions.
+The new checks (``task_inside_external``, ``camera_depth``) draw from their own random stream
+and run last, so the findings of the other checks do not depend on them.
 
 When a condition holds, an "info" finding reports its tightest sample. ``LintReport.ok`` is
 false when any finding is a violation (``regfb lint`` exits 1).
