@@ -513,3 +513,25 @@ def test_unmatchable_maps_are_rejected(tmp_path):
         load_spec(str(path))
     assert ei.value.key == "regions.reaching.internal[0].from"
     assert "q2, q3" in ei.value.message
+
+
+# ----------------------------------------------------------------------------- the semantics
+def test_x_feedback_of_an_internal_region_is_absent_exactly_where_f_I_le_0():
+    """What an internal matched region must cover (matching module docstring): by Eq. (38)
+    P_I is 0 with zero gradient where f_I <= 0 and rises between f_I = 0 and the reference
+    boundary f_Ir = 0, so in Eq. (40) Delta eps_x vanishes inside f_I <= 0 and not in the band
+    f_I > 0 > f_Ir. Checked on the 5.1 model (internal circle 0.112 m, kappa_I = 1.5) along
+    rays from its centre, with x_d far away (P_T active everywhere in between)."""
+    model = build(load_spec(str(PAPER)))
+    pot = model["potential_x"]
+    b, kappa = 0.112, 1.5
+    xd = np.array([-0.35, 0.13])
+    rng = np.random.default_rng(3)
+    for th in rng.uniform(0, 2 * np.pi, 40):
+        u = np.array([math.cos(th), math.sin(th)])
+        inside = [np.linalg.norm(np.array(pot(rad * u, xd)[1])) for rad in
+                  np.linspace(0, b, 12)[:-1]]
+        band = [np.linalg.norm(np.array(pot(rad * u, xd)[1])) for rad in
+                np.linspace(b, kappa * b, 12)[1:-1]]
+        assert max(inside) == 0.0
+        assert min(band) > 0.0
