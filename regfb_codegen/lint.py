@@ -1222,7 +1222,7 @@ class _Lint:
         geo = self.geo
         pot = self.model.functions["potential_x"]
         multi = len(self.spec.features) > 1
-        units = self.spec.x.units
+        units = f" {self.spec.x.units}" if self.spec.x.units else ""
         for i, ft in enumerate(self.spec.features):
             e, task = ft.external, ft.task
             blk = geo.blocks[i]
@@ -1286,7 +1286,7 @@ class _Lint:
                     "task_inside_external", sev,
                     f"{feat}x-feedback acts where x is not feasible: the task region (f_T < 0, "
                     f"where P_T of Eq. 39 has a gradient) reaches outside the external region "
-                    f"f_E <= 0 by up to {max(reach, float(dist[k0])):.4g} {units} (along the ray "
+                    f"f_E <= 0 by up to {max(reach, float(dist[k0])):.4g}{units} (along the ray "
                     f"from its centre), at {100 * t_frac:.3g} % of the times; witness f_E = "
                     f"{fE[jj]:.4g}, f_T = {fT[jj, tk]:.4g}, |Delta eps_x| = {dew:.4g} (max "
                     f"{demax:.4g} among the samples outside); {why}"
