@@ -1236,11 +1236,15 @@ class _Lint:
             for k, f2 in enumerate(self.spec.features):
                 X[:, geo.blocks[k]] = np.array(f2.external.center)
             X[:, blk] = np.vstack([U, B])
-            # and the images of the joint samples: reachable, with their q known
-            Xq = self.dall["x"]
-            X = np.vstack([X, Xq])
+            # and the images of the joint samples outside f_E = 0 (at most per of them):
+            # reachable, with their q known
+            kEq = geo.f_index("E", feature=i)[0]
+            outq = np.flatnonzero(self.dall["f"][:, kEq] > 0)
+            if outq.size > per:
+                outq = np.sort(rng.choice(outq, size=per, replace=False))
+            X = np.vstack([X, self.dall["x"][outq]])
             known = np.full(X.shape[0], -1)
-            known[2 * per:] = np.arange(Xq.shape[0])
+            known[2 * per:] = outq
             F = self.ev(geo.f_x, X)[0]
             kE = geo.f_index("E", feature=i)[0]
             fE = F[:, kE]
