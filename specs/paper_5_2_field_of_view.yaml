@@ -40,7 +40,7 @@ task:
     # the occlusion's right tip (measured: 94 ms inside, f_I11 >= -0.15). At 10 deg it crosses
     # the occlusion (189 ms, f_I11 down to -0.52) near its end, where P_T (Eq. 39) is nearly
     # flat, so the step of Eq. (40) across the thin reference band (0.05 V) stays small:
-    # largest per-sample torque change 0.32 N m, against 0.90 N m at 20 deg and 1.51 at 30 deg
+    # largest per-sample torque change 0.36 N m, against 0.90 N m at 20 deg and 1.51 at 30 deg
     # (runs with the true camera equal to the model's).
     camera:
       model: affine
@@ -95,13 +95,14 @@ regions:
         # occlusion). Lower k_c moves the step to the entry side and makes it steeper: largest
         # per-sample torque change 0.52 N m at k_c = k_T1/N, 3.1 at 0.9 k_T1/N, 8.7 at 0.8.
         k_c: 0.025
-        # CHOICE weight region (A.3): d = (2.8, 0.5) V, kappa_w11 = 0.5: kappa_w d = (1.4, 0.25) =
-        # kappa_I b (Eq. 47), and the circle stays outside d (its top x_d = (-0.22, 1.25) V lies
-        # on f_wI11 = 0), so w = 1 on the whole circle. The w band is only 0.25 V wide (the
-        # printed circle comes within 0.25 V of the occlusion's reference region): in the band
-        # det(I - J+ A J) = 1 - dw/dx . u (Eqs. 51, 53) is negative for t in about [8.7, 14.9] s of
-        # each period (x_v pointing down); the arm crosses it at t = 1 s, where it is 1.7 .. 2.4.
-        weight: {semi_axes: [2.8, 0.5], kappa: 0.5}
+        # CHOICE weight region (A.3): d = (2.8, 0.48) V, kappa_w11 = 0.53: kappa_w d =
+        # (1.484, 0.254) >= kappa_I b = (1.4, 0.25) (Eq. 47), and the circle stays 0.02 V outside
+        # d (its top x_d = (-0.22, 1.25) V), so w = 1 on the whole circle and a little beyond.
+        # The w band is only 0.23 V wide (the printed circle comes within 0.25 V of the
+        # occlusion's reference region): in the band
+        # det(I - J+ A J) = 1 - dw/dx . u (Eqs. 51, 53) is negative for t in about [8.7, 15.0] s of
+        # each period (x_v pointing down); the arm crosses it at t = 1 s, where it is 1.6 .. 2.5.
+        weight: {semi_axes: [2.8, 0.48], kappa: 0.53}
     task:                      # Eq. (27): absolute boundary positions per side
       lower: [-1.72, -1.45]    # x_b1h, x_b1v where x_1k <= x_d1k
       upper: [1.78, 2.25]      # where x_1k > x_d1k
@@ -118,15 +119,18 @@ controller:                    # Eqs. (53)-(54)
   # against the 20 % model error and the 2-3 % camera error; the reference-velocity gains
   # alpha_x k_T1 = 0.1 and alpha_r k_rE1 stay small (alpha_x, alpha_r, k_T1 as printed).
   # Measured (last period, sampled 1 kHz, with the sensor below): k_p = 1: 37 mV (the arm
-  # reaches the circle only after 15 s); 5: 6.6 mV; 12: 2.2 mV; 20: 1.45 mV (5.9 N m peak,
+  # leaves the occlusion only at 15 s); 5: 6.6 mV; 12: 2.2 mV; 20: 1.45 mV (6.2 N m peak,
   # 1.5 m/s). The same k_p alpha_x by alpha_x = 3, k_p = 4: 1.94 mV, but 6.7 N m peak and 3.0 N m
-  # per-sample torque change (12 and 1: 3.5 and 0.52 N m).
+  # per-sample torque change (12 and 1: 3.6 and 0.52 N m).
   k_p: 12
   alpha_x: 1
   alpha_r: 1
   # SCALED K_s = 0.04 (paper 0.0005): with 0.0005 the undamped arm dives into the weight band
-  # where det(I - J+ A J) -> 0 (NaN at 2.2 s); 0.01 / 0.02 / 0.08 give 2.55 / 2.45 / 1.97 mV;
-  # much more damping stalls the coasting arm on the flat part of P_R before the view.
+  # where det(I - J+ A J) <= 0 (NaN at 9.2 s); 0.01 / 0.02 / 0.08 / 0.15 give 2.53 / 2.45 /
+  # 1.97 / 1.63 mV, but the arm then lingers in the occlusion (0.58 s at 0.08, 2.3 s at 0.15) and
+  # leaves it with a bigger kick (2.0 / 6.6 N m per sample); at 0.3 it stalls on the occlusion's
+  # reference band (f_I11 = 0.36), where the pull of the box potential (0.022 N) and the push of
+  # the band cancel: the saddle of Remark 5(iv), which regfb lint also finds there.
   K_s: [0.04, 0.04]
 
 adaptation:                    # Eq. (55)
