@@ -47,6 +47,10 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--backend", choices=["symbolic", "python", "c"])
     s.add_argument("--mode", choices=["continuous", "sampled"])
     s.add_argument("--duration", type=float, metavar="S")
+    s.add_argument("--q0", metavar="Q1,Q2,...",
+                   help="initial joint angles [rad], one per joint, comma-separated; numbers or "
+                   "constant expressions (pi-0.1); default simulation.q0 (write --q0=-0.1,... "
+                   "when the first value is negative)")
     s.add_argument("--out", metavar="DIR", help="folder for the NPZ, CSV and PNG (default runs/<spec name>)")
     s.add_argument("--generated", metavar="DIR", help="generated folder (default generated/<spec name>)")
     s.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
@@ -133,13 +137,31 @@ def _checks(model: Any, metrics: dict[str, Any]) -> list[str]:
     return failed
 
 
+def _parse_q0(text: str, n: int) -> list[float]:
+    """The joint angles of ``--q0``: n comma-separated numbers or constant expressions."""
+    from .expr import constant_value
+
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) != n:
+        raise SpecError(f"--q0 expects {n} comma-separated joint angles (one per joint), "
+                        f"found {len(parts)}: {text!r}")
+    values = []
+    for i, p in enumerate(parts):
+        try:
+            values.append(constant_value(p))
+        except SpecError as e:
+            raise SpecError(f"--q0: joint {i + 1}: {e.message}") from None
+    return values
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from .plotting import plot_result
     from .simulation import simulate
 
     model = _load(args.spec)
+    q0 = None if args.q0 is None else _parse_q0(args.q0, model.n)
     res = simulate(model, backend=args.backend, mode=args.mode, duration=args.duration,
-                   generated_dir=args.generated)
+                   generated_dir=args.generated, q0=q0)
     out = Path(args.out or Path("runs") / model.name)
     out.mkdir(parents=True, exist_ok=True)
     stem = f"{model.name}_{res.metrics['backend']}_{res.metrics['mode']}"

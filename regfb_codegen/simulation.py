@@ -491,7 +491,7 @@ def simulate(model: Any, *, backend: Any = None, mode: str | None = None,
              duration: float | None = None, generated_dir: str | None = None,
              method: str = DEFAULT_METHOD, substeps: int = 4, rate_hz: float | None = None,
              rtol: float | None = None, atol: float | None = None,
-             max_steps: int = 2_000_000) -> SimulationResult:
+             max_steps: int = 2_000_000, q0: Any = None) -> SimulationResult:
     """Run the closed loop of a controller backend and the true plant.
 
     Parameters
@@ -525,6 +525,9 @@ def simulate(model: Any, *, backend: Any = None, mode: str | None = None,
         Continuous mode: stop (``success = False``, results up to that time kept) after this many
         right-hand-side calls, e.g. when the step size collapses because ``I - J_x^+ A J_x``
         becomes singular.
+    q0 : array_like, optional
+        Initial joint angles [rad], n values; default ``spec.simulation.q0`` (``regfb simulate
+        --q0``).
 
     Returns
     -------
@@ -540,7 +543,7 @@ def simulate(model: Any, *, backend: Any = None, mode: str | None = None,
     Raises
     ------
     ValueError
-        Unknown backend or mode, or a non-positive duration or rate.
+        Unknown backend or mode, a non-positive duration or rate, or a ``q0`` of the wrong size.
     """
     sim = model.spec.simulation
     mode = sim.mode if mode is None else mode
@@ -559,7 +562,7 @@ def simulate(model: Any, *, backend: Any = None, mode: str | None = None,
 
     n = model.functions["controller"].size1_in(0)
     p = model.functions["controller"].size1_in(3)
-    q0 = np.asarray(sim.q0, dtype=float)
+    q0 = np.asarray(sim.q0 if q0 is None else q0, dtype=float).reshape(-1)
     qd0 = np.asarray(sim.qd0, dtype=float)
     th0 = np.asarray(model.theta_hat0, dtype=float)
     if q0.size != n or qd0.size != n or th0.size != p:
