@@ -31,6 +31,18 @@ int32_t regfb_elbow3_controller_tunable(
   return regfb_elbow3_core_controller_tunable(q, qd, &t, theta_hat, gains, tau, theta_hat_dot);
 }
 
+int32_t regfb_elbow3_controller_measured(
+    const regfb_elbow3_real q[3],
+    const regfb_elbow3_real qd[3],
+    regfb_elbow3_real t,
+    const regfb_elbow3_real theta_hat[15],
+    const regfb_elbow3_real x_meas[3],
+    regfb_elbow3_real visible,
+    regfb_elbow3_real tau[3],
+    regfb_elbow3_real theta_hat_dot[15]) {
+  return regfb_elbow3_core_controller_measured(q, qd, &t, theta_hat, x_meas, &visible, tau, theta_hat_dot);
+}
+
 int32_t regfb_elbow3_diagnostics(
     const regfb_elbow3_real q[3],
     const regfb_elbow3_real qd[3],

@@ -81,7 +81,7 @@ extern "C" {
  *   theta_hat_dot[15]  adaptation law (55): d theta_hat / dt
  *
  * Returns 0 (it cannot fail).
- * Work memory: 267 regfb_elbow3_real on the stack (in regfb_elbow3_core_controller), no heap.
+ * Work memory: 262 regfb_elbow3_real on the stack (in regfb_elbow3_core_controller), no heap.
  */
 int32_t regfb_elbow3_controller(
     const regfb_elbow3_real q[3],
@@ -151,7 +151,7 @@ int32_t regfb_elbow3_controller(
  *   theta_hat_dot[15]  adaptation law (55): d theta_hat / dt
  *
  * Returns 0 (it cannot fail).
- * Work memory: 267 regfb_elbow3_real on the stack (in regfb_elbow3_core_controller_tunable), no heap.
+ * Work memory: 262 regfb_elbow3_real on the stack (in regfb_elbow3_core_controller_tunable), no heap.
  */
 int32_t regfb_elbow3_controller_tunable(
     const regfb_elbow3_real q[3],
@@ -159,6 +159,63 @@ int32_t regfb_elbow3_controller_tunable(
     regfb_elbow3_real t,
     const regfb_elbow3_real theta_hat[15],
     const regfb_elbow3_real gains[21],
+    regfb_elbow3_real tau[3],
+    regfb_elbow3_real theta_hat_dot[15]);
+
+/* Number of reals (regfb_elbow3_real) of each argument of regfb_elbow3_controller_measured(). */
+#define REGFB_ELBOW3_CONTROLLER_MEASURED_Q_SIZE 3
+#define REGFB_ELBOW3_CONTROLLER_MEASURED_QD_SIZE 3
+#define REGFB_ELBOW3_CONTROLLER_MEASURED_T_SIZE 1
+#define REGFB_ELBOW3_CONTROLLER_MEASURED_THETA_HAT_SIZE 15
+#define REGFB_ELBOW3_CONTROLLER_MEASURED_X_MEAS_SIZE 3
+#define REGFB_ELBOW3_CONTROLLER_MEASURED_VISIBLE_SIZE 1
+#define REGFB_ELBOW3_CONTROLLER_MEASURED_TAU_SIZE 3
+#define REGFB_ELBOW3_CONTROLLER_MEASURED_THETA_HAT_DOT_SIZE 15
+
+/**
+ * regfb_elbow3_controller_measured: Control law (54) and adaptation law (55) on measured task
+ * variables (issue 3, Sec. 4): x_meas (and r_meas) replace the model's prediction from q, and a
+ * feature point that is not visible has zero x-feedback and zero weight factor (A.1), so its x_d =
+ * x_c (49) and its blocks of A and xd_f (51)-(52) vanish. J_x, J_r and the motion of x and r in
+ * qdd_r come from the model. With x_meas = x(q), visible = 1 (and r_meas = r(q)) this is the
+ * controller.
+ *
+ * Inputs (read only):
+ *   q[3]               joint angles q [rad]
+ *   qd[3]              joint velocities dq/dt [rad/s]
+ *   t                  time t [s]
+ *   theta_hat[15]      estimated base parameters theta_hat
+ *                        [0] IOyy1 + IOyy2 - 1*IOzz2 + IOyy3 - 1*IOzz3
+ *                        [1] m2 - 8.16326530612*IOzz2 + 8.16326530612*IOzz3
+ *                        [2] m2*cx2 + 2.85714285714*IOzz2
+ *                        [3] m2*cy2
+ *                        [4] m2*cz2 - 2.85714285714*IOxz2 + 2.85714285714*IOxz3
+ *                        [5] IOxx2 - 1*IOyy2 + IOzz2
+ *                        [6] IOxy2
+ *                        [7] IOyz2
+ *                        [8] m3 - 8.16326530612*IOzz3
+ *                        [9] m3*cx3 + 2.85714285714*IOzz3
+ *                        [10] m3*cy3
+ *                        [11] m3*cz3 - 2.85714285714*IOxz3
+ *                        [12] IOxx3 - 1*IOyy3 + IOzz3
+ *                        [13] IOxy3
+ *                        [14] IOyz3
+ *   x_meas[3]          measured x, points stacked (a hidden point's entries are not read, may be NaN) [m]
+ *   visible            per feature point 1.0 visible, 0.0 hidden (no x-feedback, weight factor 0)
+ * Outputs (written):
+ *   tau[3]             joint torques tau [N m]
+ *   theta_hat_dot[15]  adaptation law (55): d theta_hat / dt
+ *
+ * Returns 0 (it cannot fail).
+ * Work memory: 263 regfb_elbow3_real on the stack (in regfb_elbow3_core_controller_measured), no heap.
+ */
+int32_t regfb_elbow3_controller_measured(
+    const regfb_elbow3_real q[3],
+    const regfb_elbow3_real qd[3],
+    regfb_elbow3_real t,
+    const regfb_elbow3_real theta_hat[15],
+    const regfb_elbow3_real x_meas[3],
+    regfb_elbow3_real visible,
     regfb_elbow3_real tau[3],
     regfb_elbow3_real theta_hat_dot[15]);
 
@@ -238,7 +295,7 @@ int32_t regfb_elbow3_controller_tunable(
  *   det_B[1]        det(I_n - J_x^+ A J_x), the matrix inverted in (53)
  *
  * Returns 0 (it cannot fail).
- * Work memory: 88 regfb_elbow3_real on the stack (in regfb_elbow3_core_diagnostics), no heap.
+ * Work memory: 87 regfb_elbow3_real on the stack (in regfb_elbow3_core_diagnostics), no heap.
  */
 int32_t regfb_elbow3_diagnostics(
     const regfb_elbow3_real q[3],

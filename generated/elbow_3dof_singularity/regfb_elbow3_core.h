@@ -47,7 +47,7 @@ extern "C" {
 
 #define REGFB_ELBOW3_CORE_CONTROLLER_N_IN 4
 #define REGFB_ELBOW3_CORE_CONTROLLER_N_OUT 2
-#define REGFB_ELBOW3_CORE_CONTROLLER_SZ_W 267
+#define REGFB_ELBOW3_CORE_CONTROLLER_SZ_W 262
 #define REGFB_ELBOW3_CORE_CONTROLLER_Q_SIZE 3
 #define REGFB_ELBOW3_CORE_CONTROLLER_QD_SIZE 3
 #define REGFB_ELBOW3_CORE_CONTROLLER_T_SIZE 1
@@ -78,7 +78,7 @@ int32_t regfb_elbow3_core_controller(
 
 #define REGFB_ELBOW3_CORE_CONTROLLER_TUNABLE_N_IN 5
 #define REGFB_ELBOW3_CORE_CONTROLLER_TUNABLE_N_OUT 2
-#define REGFB_ELBOW3_CORE_CONTROLLER_TUNABLE_SZ_W 267
+#define REGFB_ELBOW3_CORE_CONTROLLER_TUNABLE_SZ_W 262
 #define REGFB_ELBOW3_CORE_CONTROLLER_TUNABLE_Q_SIZE 3
 #define REGFB_ELBOW3_CORE_CONTROLLER_TUNABLE_QD_SIZE 3
 #define REGFB_ELBOW3_CORE_CONTROLLER_TUNABLE_T_SIZE 1
@@ -110,9 +110,50 @@ int32_t regfb_elbow3_core_controller_tunable(
     regfb_elbow3_real tau[3],
     regfb_elbow3_real theta_hat_dot[15]);
 
+#define REGFB_ELBOW3_CORE_CONTROLLER_MEASURED_N_IN 6
+#define REGFB_ELBOW3_CORE_CONTROLLER_MEASURED_N_OUT 2
+#define REGFB_ELBOW3_CORE_CONTROLLER_MEASURED_SZ_W 263
+#define REGFB_ELBOW3_CORE_CONTROLLER_MEASURED_Q_SIZE 3
+#define REGFB_ELBOW3_CORE_CONTROLLER_MEASURED_QD_SIZE 3
+#define REGFB_ELBOW3_CORE_CONTROLLER_MEASURED_T_SIZE 1
+#define REGFB_ELBOW3_CORE_CONTROLLER_MEASURED_THETA_HAT_SIZE 15
+#define REGFB_ELBOW3_CORE_CONTROLLER_MEASURED_X_MEAS_SIZE 3
+#define REGFB_ELBOW3_CORE_CONTROLLER_MEASURED_VISIBLE_SIZE 1
+#define REGFB_ELBOW3_CORE_CONTROLLER_MEASURED_TAU_SIZE 3
+#define REGFB_ELBOW3_CORE_CONTROLLER_MEASURED_THETA_HAT_DOT_SIZE 15
+/*
+ * regfb_elbow3_core_controller_measured: Control law (54) and adaptation law (55) on measured task
+ * variables (issue 3, Sec. 4): x_meas (and r_meas) replace the model's prediction from q, and a
+ * feature point that is not visible has zero x-feedback and zero weight factor (A.1), so its x_d =
+ * x_c (49) and its blocks of A and xd_f (51)-(52) vanish. J_x, J_r and the motion of x and r in
+ * qdd_r come from the model. With x_meas = x(q), visible = 1 (and r_meas = r(q)) this is the
+ * controller.
+ *
+ * Inputs (read only):
+ *   q[3]  (REGFB_ELBOW3_CORE_CONTROLLER_MEASURED_Q_SIZE)
+ *   qd[3]  (REGFB_ELBOW3_CORE_CONTROLLER_MEASURED_QD_SIZE)
+ *   t[1]  (REGFB_ELBOW3_CORE_CONTROLLER_MEASURED_T_SIZE)
+ *   theta_hat[15]  (REGFB_ELBOW3_CORE_CONTROLLER_MEASURED_THETA_HAT_SIZE)
+ *   x_meas[3]  (REGFB_ELBOW3_CORE_CONTROLLER_MEASURED_X_MEAS_SIZE)
+ *   visible[1]  (REGFB_ELBOW3_CORE_CONTROLLER_MEASURED_VISIBLE_SIZE)
+ * Outputs (written):
+ *   tau[3]  (REGFB_ELBOW3_CORE_CONTROLLER_MEASURED_TAU_SIZE)
+ *   theta_hat_dot[15]  (REGFB_ELBOW3_CORE_CONTROLLER_MEASURED_THETA_HAT_DOT_SIZE)
+ * Returns 0. Stack: REGFB_ELBOW3_CORE_CONTROLLER_MEASURED_SZ_W reals (w_), no heap.
+ */
+int32_t regfb_elbow3_core_controller_measured(
+    const regfb_elbow3_real q[3],
+    const regfb_elbow3_real qd[3],
+    const regfb_elbow3_real t[1],
+    const regfb_elbow3_real theta_hat[15],
+    const regfb_elbow3_real x_meas[3],
+    const regfb_elbow3_real visible[1],
+    regfb_elbow3_real tau[3],
+    regfb_elbow3_real theta_hat_dot[15]);
+
 #define REGFB_ELBOW3_CORE_DIAGNOSTICS_N_IN 5
 #define REGFB_ELBOW3_CORE_DIAGNOSTICS_N_OUT 13
-#define REGFB_ELBOW3_CORE_DIAGNOSTICS_SZ_W 88
+#define REGFB_ELBOW3_CORE_DIAGNOSTICS_SZ_W 87
 #define REGFB_ELBOW3_CORE_DIAGNOSTICS_Q_SIZE 3
 #define REGFB_ELBOW3_CORE_DIAGNOSTICS_QD_SIZE 3
 #define REGFB_ELBOW3_CORE_DIAGNOSTICS_T_SIZE 1

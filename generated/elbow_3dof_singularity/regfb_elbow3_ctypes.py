@@ -10,6 +10,11 @@ floats / lists of floats as result). Only the standard library is needed.
 Module-level functions use a library loaded on first use (see
 :func:`find_library`); :func:`load` loads one from a given path. For speed, use
 ``load().fast("controller")``: a :class:`FastCall` with preallocated buffers.
+
+The firmware interface of ``regfb_elbow3_fw.h`` (in the library when it is built with
+``regfb_elbow3_fw.c``, as the generated Makefile does): the ctypes Structures
+:class:`Params`, :class:`State`, :class:`Inputs`, :class:`Outputs` mirror its structs
+(double build), and ``Library.init`` / ``Library.step`` call it.
 """
 
 import ctypes as _ct
@@ -26,8 +31,16 @@ __all__ = [
     "Library",
     "find_library",
     "load",
+    "Params",
+    "State",
+    "Inputs",
+    "Outputs",
+    "PERIOD",
+    "GAINS",
+    "THETA_HAT0",
     "controller",
     "controller_tunable",
+    "controller_measured",
     "diagnostics",
     "plant",
 ]
@@ -42,6 +55,7 @@ LIBRARY_ENV = "REGFB_ELBOW3_LIBRARY"
 SIGNATURES = {
     "controller": ("regfb_elbow3_controller", (("q", 3), ("qd", 3), ("t", 1), ("theta_hat", 15)), (("tau", 3), ("theta_hat_dot", 15))),
     "controller_tunable": ("regfb_elbow3_controller_tunable", (("q", 3), ("qd", 3), ("t", 1), ("theta_hat", 15), ("gains", 21)), (("tau", 3), ("theta_hat_dot", 15))),
+    "controller_measured": ("regfb_elbow3_controller_measured", (("q", 3), ("qd", 3), ("t", 1), ("theta_hat", 15), ("x_meas", 3), ("visible", 1)), (("tau", 3), ("theta_hat_dot", 15))),
     "diagnostics": ("regfb_elbow3_diagnostics", (("q", 3), ("qd", 3), ("t", 1), ("theta_hat", 15), ("theta", 15)), (("x", 3), ("x_d", 3), ("x_d_nominal", 3), ("w", 1), ("de_x", 3), ("de_r", 3), ("s", 3), ("qd_r", 3), ("V", 1), ("Vdot", 1), ("r_active", 1), ("x_active", 1), ("det_B", 1))),
     "plant": ("regfb_elbow3_plant", (("q", 3), ("qd", 3), ("tau", 3), ("pi", 30)), (("qdd", 3),)),
 }
@@ -54,6 +68,53 @@ _A15 = _D * 15
 _A21 = _D * 21
 _A30 = _D * 30
 _HERE = _os.path.dirname(_os.path.abspath(__file__))
+
+#: The spec's initial estimate theta_hat(0), control period T [s] and controller gains
+#: (k_p, alpha_x, alpha_r, K_s[], L_d[]): the values of the header's initializers.
+THETA_HAT0 = (0.005400000000000016, 2.1003061224490995, -0.1430357142860088, 0.0, 0.0, 0.0020000000000000018, 0.0, 0.0, 1.0583673469389079, -0.08542857142872598, 0.0, 0.0, 0.0006999999999999992, 0.0, 0.0)
+PERIOD = 0.001
+GAINS = (1.0, 0.2, 1.0, 50.0, 50.0, 20.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0)
+
+
+class Params(_ct.Structure):
+    """``regfb_elbow3_params`` of the firmware header, double build (same members, order, layout)."""
+
+    _fields_ = [
+        ("theta_hat0", _D * 15),
+        ("period", _D),
+    ]
+
+
+class Inputs(_ct.Structure):
+    """``regfb_elbow3_inputs`` of the firmware header, double build (same members, order, layout)."""
+
+    _fields_ = [
+        ("q", _D * 3),
+        ("qd", _D * 3),
+        ("measured", _ct.c_int32),
+        ("visible", _ct.c_int32 * 1),
+        ("x_meas", _D * 3),
+    ]
+
+
+class Outputs(_ct.Structure):
+    """``regfb_elbow3_outputs`` of the firmware header, double build (same members, order, layout)."""
+
+    _fields_ = [
+        ("tau", _D * 3),
+        ("theta_hat", _D * 15),
+    ]
+
+
+class State(_ct.Structure):
+    """``regfb_elbow3_state`` of the firmware header, double build (same members, order, layout)."""
+
+    _fields_ = [
+        ("theta_hat", _D * 15),
+        ("theta_hat_dot_prev", _D * 15),
+        ("period", _D),
+        ("steps", _ct.c_int32),
+    ]
 
 
 def find_library(path=None):
@@ -93,6 +154,13 @@ def _array(values, atype, what):
     if len(values) != atype._length_:
         raise ValueError(f"{what}: expected {atype._length_} values, got {len(values)}")
     return atype(*values)
+
+
+def _fill(target, values, what, convert=float):
+    values = [convert(v) for v in (values if hasattr(values, "__len__") else [values])]
+    if len(values) != len(target):
+        raise ValueError(f"{what}: expected {len(target)} values, got {len(values)}")
+    target[:] = values
 
 
 class FastCall:
@@ -152,12 +220,87 @@ class Library:
             self._cfuns[name] = cfun
         self._controller = self._cfuns["controller"]
         self._controller_tunable = self._cfuns["controller_tunable"]
+        self._controller_measured = self._cfuns["controller_measured"]
         self._diagnostics = self._cfuns["diagnostics"]
         self._plant = self._cfuns["plant"]
+        self._fw_init = getattr(self._dll, "regfb_elbow3_init", None)
+        self._fw_step = getattr(self._dll, "regfb_elbow3_step", None)
+        if self._fw_init is not None and self._fw_step is not None:
+            self._fw_init.argtypes = [_ct.POINTER(State), _ct.POINTER(Params)]
+            self._fw_init.restype = _ct.c_int32
+            self._fw_step.argtypes = [_ct.POINTER(State), _ct.POINTER(Inputs), _ct.POINTER(Outputs)]
+            self._fw_step.restype = _ct.c_int32
 
     def fast(self, name):
         """A :class:`FastCall` (preallocated buffers) for function ``name``."""
         return FastCall(self._cfuns[name], name)
+
+    def _firmware(self):
+        if self._fw_init is None or self._fw_step is None:
+            raise RuntimeError(f"{self.path} has no regfb_elbow3_init/regfb_elbow3_step (build it with "
+                               "regfb_elbow3_fw.c, as the generated Makefile does)")
+        return self._fw_init, self._fw_step
+
+    def init(self, params=None):
+        """``regfb_elbow3_init``: a new :class:`State`.
+
+        Parameters
+        ----------
+        params : Params, optional
+            Default: the spec's ``THETA_HAT0``, ``PERIOD``.
+
+        Returns
+        -------
+        State
+            The initialised controller state.
+        """
+        init, _ = self._firmware()
+        if params is None:
+            params = Params()
+            params.theta_hat0[:] = THETA_HAT0
+            params.period = PERIOD
+        state = State()
+        status = init(_ct.byref(state), _ct.byref(params))
+        if status:
+            raise RuntimeError(f"regfb_elbow3_init returned status {status}")
+        return state
+
+    def step_struct(self, state, inputs, outputs):
+        """``regfb_elbow3_step(&state, &inputs, &outputs)`` on the structs; returns its status."""
+        _, step = self._firmware()
+        return int(step(_ct.byref(state), _ct.byref(inputs), _ct.byref(outputs)))
+
+    def step(self, state, q, qd, x_meas=None, visible=None):
+        """One ``regfb_elbow3_step``: advances ``state`` and returns ``(tau, theta_hat)``.
+
+        Parameters
+        ----------
+        state : State
+            From :meth:`init`; updated in place.
+        q, qd : sequence of float
+            Joint angles [rad] and velocities [rad/s].
+        x_meas : sequence of float, optional
+            Measured x; ``None``: ``measured = 0``, the model's prediction from q.
+        visible : int or sequence of int, optional
+            Per feature point 1 (visible) or 0; default every point visible. Used with x_meas.
+
+        Returns
+        -------
+        tau, theta_hat : list of float
+            The torques [N m] and theta_hat after the update.
+        """
+        inputs = Inputs()
+        _fill(inputs.q, q, "step: q")
+        _fill(inputs.qd, qd, "step: qd")
+        if x_meas is not None:
+            inputs.measured = 1
+            _fill(inputs.x_meas, x_meas, "step: x_meas")
+            _fill(inputs.visible, [1] * 1 if visible is None else visible, "step: visible", int)
+        outputs = Outputs()
+        status = self.step_struct(state, inputs, outputs)
+        if status:
+            raise RuntimeError(f"regfb_elbow3_step returned status {status}")
+        return list(outputs.tau), list(outputs.theta_hat)
 
     def controller(self, q, qd, t, theta_hat):
         """Control law (54) and adaptation law (55) of the regional feedback controller.
@@ -281,6 +424,62 @@ class Library:
         )
         if status_:
             raise RuntimeError(f"regfb_elbow3_controller_tunable returned status {status_}")
+        return (tau_[:], theta_hat_dot_[:])
+
+    def controller_measured(self, q, qd, t, theta_hat, x_meas, visible):
+        """Control law (54) and adaptation law (55) on measured task variables (issue 3, Sec. 4): x_meas (and r_meas) replace the model's prediction from q, and a feature point that is not visible has zero x-feedback and zero weight factor (A.1), so its x_d = x_c (49) and its blocks of A and xd_f (51)-(52) vanish. J_x, J_r and the motion of x and r in qdd_r come from the model. With x_meas = x(q), visible = 1 (and r_meas = r(q)) this is the controller.
+
+        Parameters
+        ----------
+        q : sequence of 3 float
+            joint angles q [rad].
+        qd : sequence of 3 float
+            joint velocities dq/dt [rad/s].
+        t : float
+            time t [s].
+        theta_hat : sequence of 15 float
+            estimated base parameters theta_hat.
+            [0] IOyy1 + IOyy2 - 1*IOzz2 + IOyy3 - 1*IOzz3
+            [1] m2 - 8.16326530612*IOzz2 + 8.16326530612*IOzz3
+            [2] m2*cx2 + 2.85714285714*IOzz2
+            [3] m2*cy2
+            [4] m2*cz2 - 2.85714285714*IOxz2 + 2.85714285714*IOxz3
+            [5] IOxx2 - 1*IOyy2 + IOzz2
+            [6] IOxy2
+            [7] IOyz2
+            [8] m3 - 8.16326530612*IOzz3
+            [9] m3*cx3 + 2.85714285714*IOzz3
+            [10] m3*cy3
+            [11] m3*cz3 - 2.85714285714*IOxz3
+            [12] IOxx3 - 1*IOyy3 + IOzz3
+            [13] IOxy3
+            [14] IOyz3
+        x_meas : sequence of 3 float
+            measured x, points stacked (a hidden point's entries are not read, may be NaN) [m].
+        visible : float
+            per feature point 1.0 visible, 0.0 hidden (no x-feedback, weight factor 0).
+
+        Returns
+        -------
+        tau : list of 3 float
+            joint torques tau [N m].
+        theta_hat_dot : list of 15 float
+            adaptation law (55): d theta_hat / dt.
+        """
+        tau_ = _A3()
+        theta_hat_dot_ = _A15()
+        status_ = self._controller_measured(
+            _array(q, _A3, "controller_measured: q"),
+            _array(qd, _A3, "controller_measured: qd"),
+            t,
+            _array(theta_hat, _A15, "controller_measured: theta_hat"),
+            _array(x_meas, _A3, "controller_measured: x_meas"),
+            visible,
+            tau_,
+            theta_hat_dot_,
+        )
+        if status_:
+            raise RuntimeError(f"regfb_elbow3_controller_measured returned status {status_}")
         return (tau_[:], theta_hat_dot_[:])
 
     def diagnostics(self, q, qd, t, theta_hat, theta):
@@ -571,6 +770,49 @@ def controller_tunable(q, qd, t, theta_hat, gains):
         adaptation law (55): d theta_hat / dt.
     """
     return _library().controller_tunable(q, qd, t, theta_hat, gains)
+
+
+def controller_measured(q, qd, t, theta_hat, x_meas, visible):
+    """Control law (54) and adaptation law (55) on measured task variables (issue 3, Sec. 4): x_meas (and r_meas) replace the model's prediction from q, and a feature point that is not visible has zero x-feedback and zero weight factor (A.1), so its x_d = x_c (49) and its blocks of A and xd_f (51)-(52) vanish. J_x, J_r and the motion of x and r in qdd_r come from the model. With x_meas = x(q), visible = 1 (and r_meas = r(q)) this is the controller.
+
+    Parameters
+    ----------
+    q : sequence of 3 float
+        joint angles q [rad].
+    qd : sequence of 3 float
+        joint velocities dq/dt [rad/s].
+    t : float
+        time t [s].
+    theta_hat : sequence of 15 float
+        estimated base parameters theta_hat.
+        [0] IOyy1 + IOyy2 - 1*IOzz2 + IOyy3 - 1*IOzz3
+        [1] m2 - 8.16326530612*IOzz2 + 8.16326530612*IOzz3
+        [2] m2*cx2 + 2.85714285714*IOzz2
+        [3] m2*cy2
+        [4] m2*cz2 - 2.85714285714*IOxz2 + 2.85714285714*IOxz3
+        [5] IOxx2 - 1*IOyy2 + IOzz2
+        [6] IOxy2
+        [7] IOyz2
+        [8] m3 - 8.16326530612*IOzz3
+        [9] m3*cx3 + 2.85714285714*IOzz3
+        [10] m3*cy3
+        [11] m3*cz3 - 2.85714285714*IOxz3
+        [12] IOxx3 - 1*IOyy3 + IOzz3
+        [13] IOxy3
+        [14] IOyz3
+    x_meas : sequence of 3 float
+        measured x, points stacked (a hidden point's entries are not read, may be NaN) [m].
+    visible : float
+        per feature point 1.0 visible, 0.0 hidden (no x-feedback, weight factor 0).
+
+    Returns
+    -------
+    tau : list of 3 float
+        joint torques tau [N m].
+    theta_hat_dot : list of 15 float
+        adaptation law (55): d theta_hat / dt.
+    """
+    return _library().controller_measured(q, qd, t, theta_hat, x_meas, visible)
 
 
 def diagnostics(q, qd, t, theta_hat, theta):

@@ -28,14 +28,29 @@ int32_t regfb_elbow3_step(regfb_elbow3_state *state, const regfb_elbow3_inputs *
                           regfb_elbow3_outputs *out)
 {
     regfb_elbow3_real theta_hat_dot[REGFB_ELBOW3_N_THETA];
+    regfb_elbow3_real visible[REGFB_ELBOW3_N_FEATURES];
     regfb_elbow3_real t;
     int32_t i;
     int32_t rc;
     if (state == 0 || in == 0 || out == 0) {
         return -1;
     }
+    if (in->measured != 0 && in->measured != 1) {
+        return -2;
+    }
     t = (regfb_elbow3_real)state->steps * state->period;
-    rc = regfb_elbow3_controller(in->q, in->qd, t, state->theta_hat, out->tau, theta_hat_dot);
+    if (in->measured == 1) {
+        /* the visibility flags as the 1.0 / 0.0 the law multiplies with */
+        for (i = 0; i < REGFB_ELBOW3_N_FEATURES; ++i) {
+            if (in->visible[i] != 0 && in->visible[i] != 1) {
+                return -2;
+            }
+            visible[i] = in->visible[i] == 1 ? REGFB_ELBOW3_REAL_C(1.0, 1.0f) : REGFB_ELBOW3_REAL_C(0.0, 0.0f);
+        }
+        rc = regfb_elbow3_controller_measured(in->q, in->qd, t, state->theta_hat, in->x_meas, visible[0], out->tau, theta_hat_dot);
+    } else {
+        rc = regfb_elbow3_controller(in->q, in->qd, t, state->theta_hat, out->tau, theta_hat_dot);
+    }
     for (i = 0; i < REGFB_ELBOW3_N_THETA; ++i) {
         state->theta_hat[i] = state->theta_hat[i] + state->period * theta_hat_dot[i];
         state->theta_hat_dot_prev[i] = theta_hat_dot[i];

@@ -12,6 +12,7 @@
  *
  *   regfb_elbow3_params params = REGFB_ELBOW3_PARAMS_DEFAULT;
  *   regfb_elbow3_state state;
+ *   regfb_elbow3_inputs in = {0};   (zero-initialised: measured = 0, the model's prediction)
  *   regfb_elbow3_init(&state, &params);
  *   every T = REGFB_ELBOW3_PERIOD s:  read q, qd -> in;  regfb_elbow3_step(&state, &in, &out);  apply out.tau
  *
@@ -24,6 +25,23 @@
  *
  * Units: q [rad], qd [rad/s], tau [N m], t and T [s]; theta_hat in the units of the base
  * parameters below (kg m^2 and kg m).
+ *
+ * Measured task variables (issue 3, Sec. 4): by default (in.measured = 0) the controller uses
+ * the task variables the model predicts from q. Where a sensor measures x (a camera: x_meas
+ * [m], REGFB_ELBOW3_N_X = REGFB_ELBOW3_N_FEATURES x 3 entries), set in.measured = 1 and fill in.x_meas and, per feature point,
+ * in.visible: 1 if the sensor sees the point this period, 0 if it does not (outside the field
+ * of view, occluded, not detected). For a point that is not visible the controller has no
+ * x-feedback and its weight factor is zero (so its x_d = x_c, Eq. 49, and its blocks of A and
+ * xd_f, Eqs. 51-52, vanish): the reaching feedback in r carries the robot. Its x_meas entries
+ * are not read (they may be NaN). J_x, J_r and the motion of x and r in qdd_r always come from
+ * the model. With in.measured = 1 step calls regfb_elbow3_controller_measured(), else
+ * regfb_elbow3_controller(); with x_meas = x(q) and every point visible the two agree (to
+ * rounding). A camera that delivers a frame every few periods: pass measured = 1 with the
+ * newest frame, or measured = 0 to fall back on the prediction.
+ *
+ * The structs below are plain data; their layout (byte offsets, on ABIs that align every
+ * member to its size: x86-64, AArch64, ARM AAPCS) is listed with each, and the ctypes binding
+ * regfb_elbow3_ctypes.py mirrors it (Params, State, Inputs, Outputs).
  */
 
 #include <stdint.h>
@@ -64,7 +82,10 @@ extern "C" {
 #define REGFB_ELBOW3_N_GAINS 21
 #define REGFB_ELBOW3_GAINS_INIT { REGFB_ELBOW3_REAL_C(1.0, 1.0f), REGFB_ELBOW3_REAL_C(0.2, 0.2f), REGFB_ELBOW3_REAL_C(1.0, 1.0f), REGFB_ELBOW3_REAL_C(50.0, 5e+01f), REGFB_ELBOW3_REAL_C(50.0, 5e+01f), REGFB_ELBOW3_REAL_C(20.0, 2e+01f), REGFB_ELBOW3_REAL_C(5.0, 5.0f), REGFB_ELBOW3_REAL_C(5.0, 5.0f), REGFB_ELBOW3_REAL_C(5.0, 5.0f), REGFB_ELBOW3_REAL_C(5.0, 5.0f), REGFB_ELBOW3_REAL_C(5.0, 5.0f), REGFB_ELBOW3_REAL_C(5.0, 5.0f), REGFB_ELBOW3_REAL_C(5.0, 5.0f), REGFB_ELBOW3_REAL_C(5.0, 5.0f), REGFB_ELBOW3_REAL_C(5.0, 5.0f), REGFB_ELBOW3_REAL_C(5.0, 5.0f), REGFB_ELBOW3_REAL_C(5.0, 5.0f), REGFB_ELBOW3_REAL_C(5.0, 5.0f), REGFB_ELBOW3_REAL_C(5.0, 5.0f), REGFB_ELBOW3_REAL_C(5.0, 5.0f), REGFB_ELBOW3_REAL_C(5.0, 5.0f) }
 
-/* Parameters given to regfb_elbow3_init(). */
+/* Parameters given to regfb_elbow3_init().
+ *   double build: theta_hat0 @0, period @120; sizeof 128
+ *   float build: theta_hat0 @0, period @60; sizeof 64
+ */
 typedef struct {
     /* initial estimate theta_hat(0) of the base parameters:
      *   [0] IOyy1 + IOyy2 - 1*IOzz2 + IOyy3 - 1*IOzz3
@@ -81,41 +102,65 @@ typedef struct {
      *   [11] m3*cz3 - 2.85714285714*IOxz3
      *   [12] IOxx3 - 1*IOyy3 + IOzz3
      *   [13] IOxy3
-     *   [14] IOyz3
-     */
+     *   [14] IOyz3 */
     regfb_elbow3_real theta_hat0[REGFB_ELBOW3_N_THETA];
-    regfb_elbow3_real period; /* control period T [s], > 0 */
+    regfb_elbow3_real period;                           /* control period T [s], > 0 */
 } regfb_elbow3_params;
 
 /* The spec's parameters, as an initializer of regfb_elbow3_params. */
 #define REGFB_ELBOW3_PARAMS_DEFAULT { REGFB_ELBOW3_THETA_HAT0_INIT, REGFB_ELBOW3_PERIOD }
 
-/* Measurements of one step. */
+/* Measurements of one step. Zero-initialise it (regfb_elbow3_inputs in = {0};) or use designated
+ * initializers, then set the members: measured = 0 is the model's prediction from q.
+ *   double build: q @0, qd @24, measured @48, visible @52, x_meas @56; sizeof 80
+ *   float build: q @0, qd @12, measured @24, visible @28, x_meas @32; sizeof 44
+ */
 typedef struct {
     regfb_elbow3_real q[REGFB_ELBOW3_N_JOINTS];  /* joint angles [rad] */
     regfb_elbow3_real qd[REGFB_ELBOW3_N_JOINTS]; /* joint velocities [rad/s] */
+    /* 0 (the default of a zero-initialised struct): the controller uses the model's
+     *   prediction x(q) from q and reads none of the fields below;
+     * 1: it uses x_meas and visible (regfb_elbow3_controller_measured);
+     * any other value: step returns -2 and changes nothing. */
+    int32_t measured;
+    /* per feature point, read when measured = 1: 1 visible, 0 not visible (its
+     *   x-feedback and weight factor are zero, its x_meas entries are not read and
+     *   may be NaN); any other value: step returns -2 and changes nothing. */
+    int32_t visible[REGFB_ELBOW3_N_FEATURES];
+    /* measured x [m] (one feature point), read when measured = 1 */
+    regfb_elbow3_real x_meas[REGFB_ELBOW3_N_X];
 } regfb_elbow3_inputs;
 
-/* Results of one step. */
+/* Results of one step.
+ *   double build: tau @0, theta_hat @24; sizeof 144
+ *   float build: tau @0, theta_hat @12; sizeof 72
+ */
 typedef struct {
-    regfb_elbow3_real tau[REGFB_ELBOW3_N_JOINTS];       /* joint torques to apply until the next step [N m] */
-    regfb_elbow3_real theta_hat[REGFB_ELBOW3_N_THETA];  /* theta_hat after this step's update */
+    /* joint torques to apply until the next step [N m] */
+    regfb_elbow3_real tau[REGFB_ELBOW3_N_JOINTS];
+    regfb_elbow3_real theta_hat[REGFB_ELBOW3_N_THETA]; /* theta_hat after this step's update */
 } regfb_elbow3_outputs;
 
-/* Controller state: owned by the caller, written only by init and step. */
+/* Controller state: owned by the caller, written only by init and step.
+ *   double build: theta_hat @0, theta_hat_dot_prev @120, period @240, steps @248; sizeof 256
+ *   float build: theta_hat @0, theta_hat_dot_prev @60, period @120, steps @124; sizeof 128
+ */
 typedef struct {
     regfb_elbow3_real theta_hat[REGFB_ELBOW3_N_THETA];          /* current estimate theta_hat_k */
-    regfb_elbow3_real theta_hat_dot_prev[REGFB_ELBOW3_N_THETA]; /* d theta_hat/dt of the previous step */
-    regfb_elbow3_real period;                              /* T [s] */
-    int32_t steps;                                  /* k, steps taken since init */
+    /* d theta_hat/dt of the previous step */
+    regfb_elbow3_real theta_hat_dot_prev[REGFB_ELBOW3_N_THETA];
+    regfb_elbow3_real period;                                   /* T [s] */
+    int32_t steps;                                              /* k, steps taken since init */
 } regfb_elbow3_state;
 
 /* Initialise the state from the parameters. Returns 0, or -1 if an argument is NULL or the
  * period is not a positive finite number. */
 int32_t regfb_elbow3_init(regfb_elbow3_state *state, const regfb_elbow3_params *params);
 
-/* One control step (see above). Returns 0, or -1 if an argument is NULL. The step counter
- * wraps after 2^31 - 1 steps (24.8 days at 1 kHz); call init again before that. */
+/* One control step (see above). Returns 0; -1 if an argument is NULL; -2 if in->measured is
+ * not 0 or 1, or (with measured = 1) an in->visible entry is not 0 or 1: then neither the state
+ * nor *out is changed. The step counter wraps after 2^31 - 1 steps (24.8 days at 1 kHz); call
+ * init again before that. */
 int32_t regfb_elbow3_step(regfb_elbow3_state *state, const regfb_elbow3_inputs *in,
                           regfb_elbow3_outputs *out);
 

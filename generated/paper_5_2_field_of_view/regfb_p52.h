@@ -140,7 +140,12 @@ int32_t regfb_p52_controller_tunable(
 #define REGFB_P52_CONTROLLER_MEASURED_THETA_HAT_DOT_SIZE 4
 
 /**
- * regfb_p52_controller_measured: Function controller_measured.
+ * regfb_p52_controller_measured: Control law (54) and adaptation law (55) on measured task
+ * variables (issue 3, Sec. 4): x_meas (and r_meas) replace the model's prediction from q, and a
+ * feature point that is not visible has zero x-feedback and zero weight factor (A.1), so its x_d =
+ * x_c (49) and its blocks of A and xd_f (51)-(52) vanish. J_x, J_r and the motion of x and r in
+ * qdd_r come from the model. With x_meas = x(q), visible = 1 (and r_meas = r(q)) this is the
+ * controller.
  *
  * Inputs (read only):
  *   q[2]              joint angles q [rad]
@@ -151,9 +156,9 @@ int32_t regfb_p52_controller_tunable(
  *                       [1] m2*cx2
  *                       [2] m2*cy2
  *                       [3] IO2
- *   x_meas[2]         x_meas
- *   visible           visible
- *   r_meas[2]         r_meas
+ *   x_meas[2]         measured x, points stacked (a hidden point's entries are not read, may be NaN) [V]
+ *   visible           per feature point 1.0 visible, 0.0 hidden (no x-feedback, weight factor 0)
+ *   r_meas[2]         measured r (no visibility flag: r-feedback must always exist) [m]
  * Outputs (written):
  *   tau[2]            joint torques tau [N m]
  *   theta_hat_dot[4]  adaptation law (55): d theta_hat / dt

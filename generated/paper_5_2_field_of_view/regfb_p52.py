@@ -6345,7 +6345,7 @@ def _controller_tunable_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_
 
 
 def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
-    """Function controller_measured.
+    """Control law (54) and adaptation law (55) on measured task variables (issue 3, Sec. 4): x_meas (and r_meas) replace the model's prediction from q, and a feature point that is not visible has zero x-feedback and zero weight factor (A.1), so its x_d = x_c (49) and its blocks of A and xd_f (51)-(52) vanish. J_x, J_r and the motion of x and r in qdd_r come from the model. With x_meas = x(q), visible = 1 (and r_meas = r(q)) this is the controller.
 
     Parameters
     ----------
@@ -6362,11 +6362,11 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         [2] m2*cy2
         [3] IO2
     x_meas : sequence of 2 float
-        x_meas.
+        measured x, points stacked (a hidden point's entries are not read, may be NaN) [V].
     visible : float
-        visible.
+        per feature point 1.0 visible, 0.0 hidden (no x-feedback, weight factor 0).
     r_meas : sequence of 2 float
-        r_meas.
+        measured r (no visibility flag: r-feedback must always exist) [m].
 
     Returns
     -------
@@ -6397,17 +6397,27 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w9 = w9 + w11
         w11 = 0.8682408883346516 * w9
         w7 = w7 - w11
-        w17 = a4_0 - (-0.22)
-        w17 = w17 / 1.2
-        w19 = w17 * w17
+        w15 = (1.0 if 0.0 < a5_0 else 0.0)
+        w16 = (a4_0 if w15 else 0.0)
+        w15 = (0.0 if w15 else 1.0)
+        w15 = ((-0.22) if w15 else 0.0)
+        w16 = w16 + w15
+        w15 = w16 - (-0.22)
+        w15 = w15 / 1.2
+        w19 = w15 * w15
         w20 = w19 * w19
-        w21 = w17 * w20
+        w21 = w15 * w20
         w22 = w21 * w21
-        w25 = a4_1 - 0.55
-        w25 = w25 / 1.2
-        w18 = w25 * w25
+        w23 = (1.0 if 0.0 < a5_0 else 0.0)
+        w24 = (a4_1 if w23 else 0.0)
+        w23 = (0.0 if w23 else 1.0)
+        w23 = (0.55 if w23 else 0.0)
+        w24 = w24 + w23
+        w23 = w24 - 0.55
+        w23 = w23 / 1.2
+        w18 = w23 * w23
         w26 = w18 * w18
-        w27 = w25 * w26
+        w27 = w23 * w26
         w28 = w27 * w27
         w22 = w22 + w28
         w22 = w22 - 1.0
@@ -6420,10 +6430,10 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w14 = w31 * w31
         w32 = w14 * w14
         w32 = 1.0 - w32
-        w34 = a4_0 - (-0.22)
+        w34 = w16 - (-0.22)
         w34 = w34 / 2.8
         w35 = w34 * w34
-        w37 = a4_1 - 1.75
+        w37 = w24 - 1.75
         w37 = w37 / 0.48
         w38 = w37 * w37
         w35 = w35 + w38
@@ -6486,12 +6496,12 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w63 = 0.7 * w63
         w64 = w43 * w63
         w64 = 0.55 + w64
-        w65 = (1.0 if a4_1 <= w64 else 0.0)
+        w65 = (1.0 if w24 <= w64 else 0.0)
         w67 = ((-1.45) if w65 else 0.0)
         w65 = (0.0 if w65 else 1.0)
         w65 = (2.25 if w65 else 0.0)
         w67 = w67 + w65
-        w65 = w67 - a4_1
+        w65 = w67 - w24
         w67 = w67 - w64
         w65 = w65 / w67
         w69 = w61 * w65
@@ -6510,22 +6520,22 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w62 = 0.7 * w75
         w75 = w43 * w62
         w75 = (-0.22) + w75
-        w76 = (1.0 if a4_0 <= w75 else 0.0)
+        w76 = (1.0 if w16 <= w75 else 0.0)
         w78 = ((-1.72) if w76 else 0.0)
         w76 = (0.0 if w76 else 1.0)
         w76 = (1.78 if w76 else 0.0)
         w78 = w78 + w76
-        w76 = w78 - a4_0
+        w76 = w78 - w16
         w78 = w78 - w75
         w76 = w76 / w78
         w80 = w74 * w76
         w81 = w72 * w80
         w70 = w70 - w81
-        w82 = a4_0 - (-0.22)
+        w82 = w16 - (-0.22)
         w82 = w82 / 1.4000000000000001
         w83 = w82 + w82
         w84 = w82 * w82
-        w36 = a4_1 - 1.75
+        w36 = w24 - 1.75
         w36 = w36 / 0.25
         w85 = w36 * w36
         w84 = w84 + w85
@@ -6548,9 +6558,9 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w93 = w92 + w92
         w94 = w92 * w92
         w95 = w94 + w94
-        w99 = a4_0 - w75
+        w99 = w16 - w75
         w100 = w99 * w99
-        w101 = (1.0 if a4_0 <= w75 else 0.0)
+        w101 = (1.0 if w16 <= w75 else 0.0)
         w77 = ((-1.72) if w101 else 0.0)
         w101 = (0.0 if w101 else 1.0)
         w101 = (1.78 if w101 else 0.0)
@@ -6558,9 +6568,9 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w77 = w77 - w75
         w75 = w77 * w77
         w100 = w100 / w75
-        w101 = a4_1 - w64
+        w101 = w24 - w64
         w79 = w101 * w101
-        w102 = (1.0 if a4_1 <= w64 else 0.0)
+        w102 = (1.0 if w24 <= w64 else 0.0)
         w66 = ((-1.45) if w102 else 0.0)
         w102 = (0.0 if w102 else 1.0)
         w102 = (2.25 if w102 else 0.0)
@@ -6575,17 +6585,17 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w104 = w103 * w103
         w104 = 1.0 - w104
         w104 = 0.025 * w104
-        w15 = a4_0 - (-0.22)
-        w15 = w15 / 1.85
-        w106 = w15 * w15
+        w16 = w16 - (-0.22)
+        w16 = w16 / 1.85
+        w106 = w16 * w16
         w107 = w106 * w106
-        w108 = w15 * w107
+        w108 = w16 * w107
         w109 = w108 * w108
-        w23 = a4_1 - 0.55
-        w23 = w23 / 1.85
-        w16 = w23 * w23
-        w24 = w16 * w16
-        w110 = w23 * w24
+        w24 = w24 - 0.55
+        w24 = w24 / 1.85
+        w17 = w24 * w24
+        w25 = w17 * w17
+        w110 = w24 * w25
         w111 = w110 * w110
         w109 = w109 + w111
         w109 = w109 - 1.0
@@ -6631,9 +6641,9 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w134 = w122 * w134
         w135 = w121 * w134
         w136 = w107 * w135
-        w137 = w15 + w15
+        w137 = w16 + w16
         w138 = w106 + w106
-        w139 = w15 * w135
+        w139 = w16 * w135
         w140 = w138 * w139
         w141 = w137 * w140
         w136 = w136 + w141
@@ -6660,10 +6670,10 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w151 = 4.0 * w151
         w152 = w110 + w110
         w153 = w152 * w134
-        w154 = w24 * w153
-        w155 = w23 + w23
-        w156 = w16 + w16
-        w157 = w23 * w153
+        w154 = w25 * w153
+        w155 = w24 + w24
+        w156 = w17 + w17
+        w157 = w24 * w153
         w158 = w156 * w157
         w159 = w155 * w158
         w154 = w154 + w159
@@ -6759,9 +6769,9 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w193 = w21 + w21
         w195 = 0.8333333333333334 * w20
         w196 = w19 + w19
-        w198 = 1.6666666666666667 * w17
+        w198 = 1.6666666666666667 * w15
         w199 = w196 * w198
-        w200 = w17 * w199
+        w200 = w15 * w199
         w195 = w195 + w200
         w200 = w193 * w195
         w200 = w192 * w200
@@ -6808,9 +6818,9 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w224 = w27 + w27
         w225 = 0.8333333333333334 * w26
         w226 = w18 + w18
-        w197 = 1.6666666666666667 * w25
+        w197 = 1.6666666666666667 * w23
         w227 = w226 * w197
-        w228 = w25 * w227
+        w228 = w23 * w227
         w225 = w225 + w228
         w228 = w224 * w225
         w228 = w192 * w228
@@ -6960,10 +6970,10 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w5 = 0.8333333333333334 * w22
         w20 = w20 * w5
         w19 = w19 + w19
-        w252 = w17 + w17
+        w252 = w15 + w15
         w252 = w252 * w5
         w19 = w19 * w252
-        w256 = w17 * w19
+        w256 = w15 * w19
         w20 = w20 + w256
         w21 = w21 * w20
         w27 = w27 + w27
@@ -6973,10 +6983,10 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w250 = 0.8333333333333334 * w256
         w26 = w26 * w250
         w18 = w18 + w18
-        w257 = w25 + w25
+        w257 = w23 + w23
         w257 = w257 * w250
         w18 = w18 * w257
-        w258 = w25 * w18
+        w258 = w23 * w18
         w26 = w26 + w258
         w27 = w27 * w26
         w21 = w21 + w27
@@ -7048,8 +7058,8 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w5 = 1.388888888888889 * w22
         w196 = w196 * w5
         w198 = w198 + w196
-        w17 = w17 * w198
-        w199 = w199 + w17
+        w15 = w15 * w198
+        w199 = w199 + w15
         w19 = w19 + w199
         w193 = w193 * w19
         w195 = w195 + w193
@@ -7154,8 +7164,8 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w252 = 1.388888888888889 * w256
         w226 = w226 * w252
         w197 = w197 + w226
-        w25 = w25 * w197
-        w227 = w227 + w25
+        w23 = w23 * w197
+        w227 = w227 + w23
         w194 = w194 + w227
         w224 = w224 * w194
         w225 = w225 + w224
@@ -7349,20 +7359,20 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w109 = 0.5405405405405405 * w22
         w88 = w107 * w109
         w106 = w106 + w106
-        w86 = w15 + w15
+        w86 = w16 + w16
         w86 = w86 * w109
         w106 = w106 * w86
-        w90 = w15 * w106
+        w90 = w16 * w106
         w88 = w88 + w90
         w108 = w108 * w88
         w110 = w110 + w110
         w90 = 0.5405405405405405 * w256
-        w82 = w24 * w90
-        w16 = w16 + w16
-        w36 = w23 + w23
+        w82 = w25 * w90
+        w17 = w17 + w17
+        w36 = w24 + w24
         w36 = w36 * w90
-        w16 = w16 * w36
-        w84 = w23 * w16
+        w17 = w17 * w36
+        w84 = w24 * w17
         w82 = w82 + w84
         w110 = w110 * w82
         w108 = w108 + w110
@@ -7450,8 +7460,8 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w86 = w86 + w86
         w139 = w139 * w86
         w135 = w135 * w109
-        w15 = w15 * w88
-        w135 = w135 + w15
+        w16 = w16 * w88
+        w135 = w135 + w16
         w138 = w138 * w135
         w139 = w139 + w138
         w137 = w137 * w139
@@ -7487,26 +7497,26 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w150 = w150 * w85
         w118 = w118 + w150
         w149 = 4.0 * w118
-        w16 = w153 * w16
+        w17 = w153 * w17
         w82 = w82 + w82
         w134 = w134 * w82
         w152 = w152 * w122
         w134 = w134 + w152
-        w24 = w24 * w134
-        w16 = w16 + w24
+        w25 = w25 * w134
+        w17 = w17 + w25
         w107 = 1.081081081081081 * w256
         w158 = w158 * w107
         w36 = w36 + w36
         w157 = w157 * w36
         w153 = w153 * w90
-        w23 = w23 * w134
-        w153 = w153 + w23
+        w24 = w24 * w134
+        w153 = w153 + w24
         w156 = w156 * w153
         w157 = w157 + w156
         w155 = w155 * w157
         w158 = w158 + w155
-        w16 = w16 + w158
-        w120 = 0.5405405405405405 * w16
+        w17 = w17 + w158
+        w120 = 0.5405405405405405 * w17
         w149 = w149 + w120
         w100 = w100 + w100
         w100 = w146 * w100
@@ -7893,17 +7903,27 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w9 = w9 + w11
     w11 = 0.8682408883346516 * w9
     w7 = w7 - w11
-    w17 = a4_0 - (-0.22)
-    w17 = _div_ieee(w17, 1.2)
-    w19 = w17 * w17
+    w15 = (1.0 if 0.0 < a5_0 else 0.0)
+    w16 = (a4_0 if w15 else 0.0)
+    w15 = (0.0 if w15 else 1.0)
+    w15 = ((-0.22) if w15 else 0.0)
+    w16 = w16 + w15
+    w15 = w16 - (-0.22)
+    w15 = _div_ieee(w15, 1.2)
+    w19 = w15 * w15
     w20 = w19 * w19
-    w21 = w17 * w20
+    w21 = w15 * w20
     w22 = w21 * w21
-    w25 = a4_1 - 0.55
-    w25 = _div_ieee(w25, 1.2)
-    w18 = w25 * w25
+    w23 = (1.0 if 0.0 < a5_0 else 0.0)
+    w24 = (a4_1 if w23 else 0.0)
+    w23 = (0.0 if w23 else 1.0)
+    w23 = (0.55 if w23 else 0.0)
+    w24 = w24 + w23
+    w23 = w24 - 0.55
+    w23 = _div_ieee(w23, 1.2)
+    w18 = w23 * w23
     w26 = w18 * w18
-    w27 = w25 * w26
+    w27 = w23 * w26
     w28 = w27 * w27
     w22 = w22 + w28
     w22 = w22 - 1.0
@@ -7916,10 +7936,10 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w14 = w31 * w31
     w32 = w14 * w14
     w32 = 1.0 - w32
-    w34 = a4_0 - (-0.22)
+    w34 = w16 - (-0.22)
     w34 = _div_ieee(w34, 2.8)
     w35 = w34 * w34
-    w37 = a4_1 - 1.75
+    w37 = w24 - 1.75
     w37 = _div_ieee(w37, 0.48)
     w38 = w37 * w37
     w35 = w35 + w38
@@ -7982,12 +8002,12 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w63 = 0.7 * w63
     w64 = w43 * w63
     w64 = 0.55 + w64
-    w65 = (1.0 if a4_1 <= w64 else 0.0)
+    w65 = (1.0 if w24 <= w64 else 0.0)
     w67 = ((-1.45) if w65 else 0.0)
     w65 = (0.0 if w65 else 1.0)
     w65 = (2.25 if w65 else 0.0)
     w67 = w67 + w65
-    w65 = w67 - a4_1
+    w65 = w67 - w24
     w67 = w67 - w64
     w65 = _div_ieee(w65, w67)
     w69 = w61 * w65
@@ -8006,22 +8026,22 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w62 = 0.7 * w75
     w75 = w43 * w62
     w75 = (-0.22) + w75
-    w76 = (1.0 if a4_0 <= w75 else 0.0)
+    w76 = (1.0 if w16 <= w75 else 0.0)
     w78 = ((-1.72) if w76 else 0.0)
     w76 = (0.0 if w76 else 1.0)
     w76 = (1.78 if w76 else 0.0)
     w78 = w78 + w76
-    w76 = w78 - a4_0
+    w76 = w78 - w16
     w78 = w78 - w75
     w76 = _div_ieee(w76, w78)
     w80 = w74 * w76
     w81 = w72 * w80
     w70 = w70 - w81
-    w82 = a4_0 - (-0.22)
+    w82 = w16 - (-0.22)
     w82 = _div_ieee(w82, 1.4000000000000001)
     w83 = w82 + w82
     w84 = w82 * w82
-    w36 = a4_1 - 1.75
+    w36 = w24 - 1.75
     w36 = _div_ieee(w36, 0.25)
     w85 = w36 * w36
     w84 = w84 + w85
@@ -8044,9 +8064,9 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w93 = w92 + w92
     w94 = w92 * w92
     w95 = w94 + w94
-    w99 = a4_0 - w75
+    w99 = w16 - w75
     w100 = w99 * w99
-    w101 = (1.0 if a4_0 <= w75 else 0.0)
+    w101 = (1.0 if w16 <= w75 else 0.0)
     w77 = ((-1.72) if w101 else 0.0)
     w101 = (0.0 if w101 else 1.0)
     w101 = (1.78 if w101 else 0.0)
@@ -8054,9 +8074,9 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w77 = w77 - w75
     w75 = w77 * w77
     w100 = _div_ieee(w100, w75)
-    w101 = a4_1 - w64
+    w101 = w24 - w64
     w79 = w101 * w101
-    w102 = (1.0 if a4_1 <= w64 else 0.0)
+    w102 = (1.0 if w24 <= w64 else 0.0)
     w66 = ((-1.45) if w102 else 0.0)
     w102 = (0.0 if w102 else 1.0)
     w102 = (2.25 if w102 else 0.0)
@@ -8071,17 +8091,17 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w104 = w103 * w103
     w104 = 1.0 - w104
     w104 = 0.025 * w104
-    w15 = a4_0 - (-0.22)
-    w15 = _div_ieee(w15, 1.85)
-    w106 = w15 * w15
+    w16 = w16 - (-0.22)
+    w16 = _div_ieee(w16, 1.85)
+    w106 = w16 * w16
     w107 = w106 * w106
-    w108 = w15 * w107
+    w108 = w16 * w107
     w109 = w108 * w108
-    w23 = a4_1 - 0.55
-    w23 = _div_ieee(w23, 1.85)
-    w16 = w23 * w23
-    w24 = w16 * w16
-    w110 = w23 * w24
+    w24 = w24 - 0.55
+    w24 = _div_ieee(w24, 1.85)
+    w17 = w24 * w24
+    w25 = w17 * w17
+    w110 = w24 * w25
     w111 = w110 * w110
     w109 = w109 + w111
     w109 = w109 - 1.0
@@ -8127,9 +8147,9 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w134 = w122 * w134
     w135 = w121 * w134
     w136 = w107 * w135
-    w137 = w15 + w15
+    w137 = w16 + w16
     w138 = w106 + w106
-    w139 = w15 * w135
+    w139 = w16 * w135
     w140 = w138 * w139
     w141 = w137 * w140
     w136 = w136 + w141
@@ -8156,10 +8176,10 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w151 = 4.0 * w151
     w152 = w110 + w110
     w153 = w152 * w134
-    w154 = w24 * w153
-    w155 = w23 + w23
-    w156 = w16 + w16
-    w157 = w23 * w153
+    w154 = w25 * w153
+    w155 = w24 + w24
+    w156 = w17 + w17
+    w157 = w24 * w153
     w158 = w156 * w157
     w159 = w155 * w158
     w154 = w154 + w159
@@ -8255,9 +8275,9 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w193 = w21 + w21
     w195 = 0.8333333333333334 * w20
     w196 = w19 + w19
-    w198 = 1.6666666666666667 * w17
+    w198 = 1.6666666666666667 * w15
     w199 = w196 * w198
-    w200 = w17 * w199
+    w200 = w15 * w199
     w195 = w195 + w200
     w200 = w193 * w195
     w200 = w192 * w200
@@ -8304,9 +8324,9 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w224 = w27 + w27
     w225 = 0.8333333333333334 * w26
     w226 = w18 + w18
-    w197 = 1.6666666666666667 * w25
+    w197 = 1.6666666666666667 * w23
     w227 = w226 * w197
-    w228 = w25 * w227
+    w228 = w23 * w227
     w225 = w225 + w228
     w228 = w224 * w225
     w228 = w192 * w228
@@ -8456,10 +8476,10 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w5 = 0.8333333333333334 * w22
     w20 = w20 * w5
     w19 = w19 + w19
-    w252 = w17 + w17
+    w252 = w15 + w15
     w252 = w252 * w5
     w19 = w19 * w252
-    w256 = w17 * w19
+    w256 = w15 * w19
     w20 = w20 + w256
     w21 = w21 * w20
     w27 = w27 + w27
@@ -8469,10 +8489,10 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w250 = 0.8333333333333334 * w256
     w26 = w26 * w250
     w18 = w18 + w18
-    w257 = w25 + w25
+    w257 = w23 + w23
     w257 = w257 * w250
     w18 = w18 * w257
-    w258 = w25 * w18
+    w258 = w23 * w18
     w26 = w26 + w258
     w27 = w27 * w26
     w21 = w21 + w27
@@ -8544,8 +8564,8 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w5 = 1.388888888888889 * w22
     w196 = w196 * w5
     w198 = w198 + w196
-    w17 = w17 * w198
-    w199 = w199 + w17
+    w15 = w15 * w198
+    w199 = w199 + w15
     w19 = w19 + w199
     w193 = w193 * w19
     w195 = w195 + w193
@@ -8650,8 +8670,8 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w252 = 1.388888888888889 * w256
     w226 = w226 * w252
     w197 = w197 + w226
-    w25 = w25 * w197
-    w227 = w227 + w25
+    w23 = w23 * w197
+    w227 = w227 + w23
     w194 = w194 + w227
     w224 = w224 * w194
     w225 = w225 + w224
@@ -8845,20 +8865,20 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w109 = 0.5405405405405405 * w22
     w88 = w107 * w109
     w106 = w106 + w106
-    w86 = w15 + w15
+    w86 = w16 + w16
     w86 = w86 * w109
     w106 = w106 * w86
-    w90 = w15 * w106
+    w90 = w16 * w106
     w88 = w88 + w90
     w108 = w108 * w88
     w110 = w110 + w110
     w90 = 0.5405405405405405 * w256
-    w82 = w24 * w90
-    w16 = w16 + w16
-    w36 = w23 + w23
+    w82 = w25 * w90
+    w17 = w17 + w17
+    w36 = w24 + w24
     w36 = w36 * w90
-    w16 = w16 * w36
-    w84 = w23 * w16
+    w17 = w17 * w36
+    w84 = w24 * w17
     w82 = w82 + w84
     w110 = w110 * w82
     w108 = w108 + w110
@@ -8946,8 +8966,8 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w86 = w86 + w86
     w139 = w139 * w86
     w135 = w135 * w109
-    w15 = w15 * w88
-    w135 = w135 + w15
+    w16 = w16 * w88
+    w135 = w135 + w16
     w138 = w138 * w135
     w139 = w139 + w138
     w137 = w137 * w139
@@ -8983,26 +9003,26 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w150 = w150 * w85
     w118 = w118 + w150
     w149 = 4.0 * w118
-    w16 = w153 * w16
+    w17 = w153 * w17
     w82 = w82 + w82
     w134 = w134 * w82
     w152 = w152 * w122
     w134 = w134 + w152
-    w24 = w24 * w134
-    w16 = w16 + w24
+    w25 = w25 * w134
+    w17 = w17 + w25
     w107 = 1.081081081081081 * w256
     w158 = w158 * w107
     w36 = w36 + w36
     w157 = w157 * w36
     w153 = w153 * w90
-    w23 = w23 * w134
-    w153 = w153 + w23
+    w24 = w24 * w134
+    w153 = w153 + w24
     w156 = w156 * w153
     w157 = w157 + w156
     w155 = w155 * w157
     w158 = w158 + w155
-    w16 = w16 + w158
-    w120 = 0.5405405405405405 * w16
+    w17 = w17 + w158
+    w120 = 0.5405405405405405 * w17
     w149 = w149 + w120
     w100 = w100 + w100
     w100 = w146 * w100

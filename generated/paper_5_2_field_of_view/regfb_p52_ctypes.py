@@ -10,6 +10,11 @@ floats / lists of floats as result). Only the standard library is needed.
 Module-level functions use a library loaded on first use (see
 :func:`find_library`); :func:`load` loads one from a given path. For speed, use
 ``load().fast("controller")``: a :class:`FastCall` with preallocated buffers.
+
+The firmware interface of ``regfb_p52_fw.h`` (in the library when it is built with
+``regfb_p52_fw.c``, as the generated Makefile does): the ctypes Structures
+:class:`Params`, :class:`State`, :class:`Inputs`, :class:`Outputs` mirror its structs
+(double build), and ``Library.init`` / ``Library.step`` call it.
 """
 
 import ctypes as _ct
@@ -26,6 +31,13 @@ __all__ = [
     "Library",
     "find_library",
     "load",
+    "Params",
+    "State",
+    "Inputs",
+    "Outputs",
+    "PERIOD",
+    "GAINS",
+    "THETA_HAT0",
     "controller",
     "controller_tunable",
     "controller_measured",
@@ -56,6 +68,54 @@ _A4 = _D * 4
 _A8 = _D * 8
 _A9 = _D * 9
 _HERE = _os.path.dirname(_os.path.abspath(__file__))
+
+#: The spec's initial estimate theta_hat(0), control period T [s] and controller gains
+#: (k_p, alpha_x, alpha_r, K_s[], L_d[]): the values of the header's initializers.
+THETA_HAT0 = (0.176039048, 0.128, 0.0, 0.03048)
+PERIOD = 0.001
+GAINS = (12.0, 1.0, 1.0, 0.04, 0.04, 0.001, 0.001, 0.001, 0.001)
+
+
+class Params(_ct.Structure):
+    """``regfb_p52_params`` of the firmware header, double build (same members, order, layout)."""
+
+    _fields_ = [
+        ("theta_hat0", _D * 4),
+        ("period", _D),
+    ]
+
+
+class Inputs(_ct.Structure):
+    """``regfb_p52_inputs`` of the firmware header, double build (same members, order, layout)."""
+
+    _fields_ = [
+        ("q", _D * 2),
+        ("qd", _D * 2),
+        ("measured", _ct.c_int32),
+        ("visible", _ct.c_int32 * 1),
+        ("x_meas", _D * 2),
+        ("r_meas", _D * 2),
+    ]
+
+
+class Outputs(_ct.Structure):
+    """``regfb_p52_outputs`` of the firmware header, double build (same members, order, layout)."""
+
+    _fields_ = [
+        ("tau", _D * 2),
+        ("theta_hat", _D * 4),
+    ]
+
+
+class State(_ct.Structure):
+    """``regfb_p52_state`` of the firmware header, double build (same members, order, layout)."""
+
+    _fields_ = [
+        ("theta_hat", _D * 4),
+        ("theta_hat_dot_prev", _D * 4),
+        ("period", _D),
+        ("steps", _ct.c_int32),
+    ]
 
 
 def find_library(path=None):
@@ -95,6 +155,13 @@ def _array(values, atype, what):
     if len(values) != atype._length_:
         raise ValueError(f"{what}: expected {atype._length_} values, got {len(values)}")
     return atype(*values)
+
+
+def _fill(target, values, what, convert=float):
+    values = [convert(v) for v in (values if hasattr(values, "__len__") else [values])]
+    if len(values) != len(target):
+        raise ValueError(f"{what}: expected {len(target)} values, got {len(values)}")
+    target[:] = values
 
 
 class FastCall:
@@ -157,10 +224,89 @@ class Library:
         self._controller_measured = self._cfuns["controller_measured"]
         self._diagnostics = self._cfuns["diagnostics"]
         self._plant = self._cfuns["plant"]
+        self._fw_init = getattr(self._dll, "regfb_p52_init", None)
+        self._fw_step = getattr(self._dll, "regfb_p52_step", None)
+        if self._fw_init is not None and self._fw_step is not None:
+            self._fw_init.argtypes = [_ct.POINTER(State), _ct.POINTER(Params)]
+            self._fw_init.restype = _ct.c_int32
+            self._fw_step.argtypes = [_ct.POINTER(State), _ct.POINTER(Inputs), _ct.POINTER(Outputs)]
+            self._fw_step.restype = _ct.c_int32
 
     def fast(self, name):
         """A :class:`FastCall` (preallocated buffers) for function ``name``."""
         return FastCall(self._cfuns[name], name)
+
+    def _firmware(self):
+        if self._fw_init is None or self._fw_step is None:
+            raise RuntimeError(f"{self.path} has no regfb_p52_init/regfb_p52_step (build it with "
+                               "regfb_p52_fw.c, as the generated Makefile does)")
+        return self._fw_init, self._fw_step
+
+    def init(self, params=None):
+        """``regfb_p52_init``: a new :class:`State`.
+
+        Parameters
+        ----------
+        params : Params, optional
+            Default: the spec's ``THETA_HAT0``, ``PERIOD``.
+
+        Returns
+        -------
+        State
+            The initialised controller state.
+        """
+        init, _ = self._firmware()
+        if params is None:
+            params = Params()
+            params.theta_hat0[:] = THETA_HAT0
+            params.period = PERIOD
+        state = State()
+        status = init(_ct.byref(state), _ct.byref(params))
+        if status:
+            raise RuntimeError(f"regfb_p52_init returned status {status}")
+        return state
+
+    def step_struct(self, state, inputs, outputs):
+        """``regfb_p52_step(&state, &inputs, &outputs)`` on the structs; returns its status."""
+        _, step = self._firmware()
+        return int(step(_ct.byref(state), _ct.byref(inputs), _ct.byref(outputs)))
+
+    def step(self, state, q, qd, x_meas=None, visible=None, r_meas=None):
+        """One ``regfb_p52_step``: advances ``state`` and returns ``(tau, theta_hat)``.
+
+        Parameters
+        ----------
+        state : State
+            From :meth:`init`; updated in place.
+        q, qd : sequence of float
+            Joint angles [rad] and velocities [rad/s].
+        x_meas : sequence of float, optional
+            Measured x; ``None``: ``measured = 0``, the model's prediction from q.
+        visible : int or sequence of int, optional
+            Per feature point 1 (visible) or 0; default every point visible. Used with x_meas.
+        r_meas : sequence of float
+            Measured r; required with x_meas.
+
+        Returns
+        -------
+        tau, theta_hat : list of float
+            The torques [N m] and theta_hat after the update.
+        """
+        inputs = Inputs()
+        _fill(inputs.q, q, "step: q")
+        _fill(inputs.qd, qd, "step: qd")
+        if x_meas is not None:
+            inputs.measured = 1
+            _fill(inputs.x_meas, x_meas, "step: x_meas")
+            _fill(inputs.visible, [1] * 1 if visible is None else visible, "step: visible", int)
+            if r_meas is None:
+                raise ValueError("step: r_meas is required with x_meas")
+            _fill(inputs.r_meas, r_meas, "step: r_meas")
+        outputs = Outputs()
+        status = self.step_struct(state, inputs, outputs)
+        if status:
+            raise RuntimeError(f"regfb_p52_step returned status {status}")
+        return list(outputs.tau), list(outputs.theta_hat)
 
     def controller(self, q, qd, t, theta_hat):
         """Control law (54) and adaptation law (55) of the regional feedback controller.
@@ -253,7 +399,7 @@ class Library:
         return (tau_[:], theta_hat_dot_[:])
 
     def controller_measured(self, q, qd, t, theta_hat, x_meas, visible, r_meas):
-        """Function controller_measured.
+        """Control law (54) and adaptation law (55) on measured task variables (issue 3, Sec. 4): x_meas (and r_meas) replace the model's prediction from q, and a feature point that is not visible has zero x-feedback and zero weight factor (A.1), so its x_d = x_c (49) and its blocks of A and xd_f (51)-(52) vanish. J_x, J_r and the motion of x and r in qdd_r come from the model. With x_meas = x(q), visible = 1 (and r_meas = r(q)) this is the controller.
 
         Parameters
         ----------
@@ -270,11 +416,11 @@ class Library:
             [2] m2*cy2
             [3] IO2
         x_meas : sequence of 2 float
-            x_meas.
+            measured x, points stacked (a hidden point's entries are not read, may be NaN) [V].
         visible : float
-            visible.
+            per feature point 1.0 visible, 0.0 hidden (no x-feedback, weight factor 0).
         r_meas : sequence of 2 float
-            r_meas.
+            measured r (no visibility flag: r-feedback must always exist) [m].
 
         Returns
         -------
@@ -513,7 +659,7 @@ def controller_tunable(q, qd, t, theta_hat, gains):
 
 
 def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
-    """Function controller_measured.
+    """Control law (54) and adaptation law (55) on measured task variables (issue 3, Sec. 4): x_meas (and r_meas) replace the model's prediction from q, and a feature point that is not visible has zero x-feedback and zero weight factor (A.1), so its x_d = x_c (49) and its blocks of A and xd_f (51)-(52) vanish. J_x, J_r and the motion of x and r in qdd_r come from the model. With x_meas = x(q), visible = 1 (and r_meas = r(q)) this is the controller.
 
     Parameters
     ----------
@@ -530,11 +676,11 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         [2] m2*cy2
         [3] IO2
     x_meas : sequence of 2 float
-        x_meas.
+        measured x, points stacked (a hidden point's entries are not read, may be NaN) [V].
     visible : float
-        visible.
+        per feature point 1.0 visible, 0.0 hidden (no x-feedback, weight factor 0).
     r_meas : sequence of 2 float
-        r_meas.
+        measured r (no visibility flag: r-feedback must always exist) [m].
 
     Returns
     -------

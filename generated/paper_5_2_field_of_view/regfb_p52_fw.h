@@ -12,6 +12,7 @@
  *
  *   regfb_p52_params params = REGFB_P52_PARAMS_DEFAULT;
  *   regfb_p52_state state;
+ *   regfb_p52_inputs in = {0};   (zero-initialised: measured = 0, the model's prediction)
  *   regfb_p52_init(&state, &params);
  *   every T = REGFB_P52_PERIOD s:  read q, qd -> in;  regfb_p52_step(&state, &in, &out);  apply out.tau
  *
@@ -24,6 +25,24 @@
  *
  * Units: q [rad], qd [rad/s], tau [N m], t and T [s]; theta_hat in the units of the base
  * parameters below (kg m^2 and kg m).
+ *
+ * Measured task variables (issue 3, Sec. 4): by default (in.measured = 0) the controller uses
+ * the task variables the model predicts from q. Where a sensor measures x (a camera: x_meas
+ * [V], REGFB_P52_N_X = REGFB_P52_N_FEATURES x 2 entries; and r_meas, which
+ * the law then needs as well), set in.measured = 1 and fill in.x_meas and, per feature point,
+ * in.visible: 1 if the sensor sees the point this period, 0 if it does not (outside the field
+ * of view, occluded, not detected). For a point that is not visible the controller has no
+ * x-feedback and its weight factor is zero (so its x_d = x_c, Eq. 49, and its blocks of A and
+ * xd_f, Eqs. 51-52, vanish): the reaching feedback in r carries the robot. Its x_meas entries
+ * are not read (they may be NaN). J_x, J_r and the motion of x and r in qdd_r always come from
+ * the model. With in.measured = 1 step calls regfb_p52_controller_measured(), else
+ * regfb_p52_controller(); with x_meas = x(q) and every point visible the two agree (to
+ * rounding). A camera that delivers a frame every few periods: pass measured = 1 with the
+ * newest frame, or measured = 0 to fall back on the prediction.
+ *
+ * The structs below are plain data; their layout (byte offsets, on ABIs that align every
+ * member to its size: x86-64, AArch64, ARM AAPCS) is listed with each, and the ctypes binding
+ * regfb_p52_ctypes.py mirrors it (Params, State, Inputs, Outputs).
  */
 
 #include <stdint.h>
@@ -52,47 +71,76 @@ extern "C" {
 #define REGFB_P52_N_GAINS 9
 #define REGFB_P52_GAINS_INIT { REGFB_P52_REAL_C(12.0, 12.0f), REGFB_P52_REAL_C(1.0, 1.0f), REGFB_P52_REAL_C(1.0, 1.0f), REGFB_P52_REAL_C(0.04, 0.04f), REGFB_P52_REAL_C(0.04, 0.04f), REGFB_P52_REAL_C(0.001, 0.001f), REGFB_P52_REAL_C(0.001, 0.001f), REGFB_P52_REAL_C(0.001, 0.001f), REGFB_P52_REAL_C(0.001, 0.001f) }
 
-/* Parameters given to regfb_p52_init(). */
+/* Parameters given to regfb_p52_init().
+ *   double build: theta_hat0 @0, period @32; sizeof 40
+ *   float build: theta_hat0 @0, period @16; sizeof 20
+ */
 typedef struct {
     /* initial estimate theta_hat(0) of the base parameters:
      *   [0] IO1 + 0.13024881*m2
      *   [1] m2*cx2
      *   [2] m2*cy2
-     *   [3] IO2
-     */
+     *   [3] IO2 */
     regfb_p52_real theta_hat0[REGFB_P52_N_THETA];
-    regfb_p52_real period; /* control period T [s], > 0 */
+    regfb_p52_real period;                        /* control period T [s], > 0 */
 } regfb_p52_params;
 
 /* The spec's parameters, as an initializer of regfb_p52_params. */
 #define REGFB_P52_PARAMS_DEFAULT { REGFB_P52_THETA_HAT0_INIT, REGFB_P52_PERIOD }
 
-/* Measurements of one step. */
+/* Measurements of one step. Zero-initialise it (regfb_p52_inputs in = {0};) or use designated
+ * initializers, then set the members: measured = 0 is the model's prediction from q.
+ *   double build: q @0, qd @16, measured @32, visible @36, x_meas @40, r_meas @56; sizeof 72
+ *   float build: q @0, qd @8, measured @16, visible @20, x_meas @24, r_meas @32; sizeof 40
+ */
 typedef struct {
     regfb_p52_real q[REGFB_P52_N_JOINTS];  /* joint angles [rad] */
     regfb_p52_real qd[REGFB_P52_N_JOINTS]; /* joint velocities [rad/s] */
+    /* 0 (the default of a zero-initialised struct): the controller uses the model's
+     *   prediction x(q), r(q) from q and reads none of the fields below;
+     * 1: it uses x_meas and visible and r_meas (regfb_p52_controller_measured);
+     * any other value: step returns -2 and changes nothing. */
+    int32_t measured;
+    /* per feature point, read when measured = 1: 1 visible, 0 not visible (its
+     *   x-feedback and weight factor are zero, its x_meas entries are not read and
+     *   may be NaN); any other value: step returns -2 and changes nothing. */
+    int32_t visible[REGFB_P52_N_FEATURES];
+    /* measured x [V] (one feature point), read when measured = 1 */
+    regfb_p52_real x_meas[REGFB_P52_N_X];
+    /* measured r [m], read when measured = 1 (r has no visibility flag:
+     *   the reaching feedback must always exist) */
+    regfb_p52_real r_meas[REGFB_P52_N_R];
 } regfb_p52_inputs;
 
-/* Results of one step. */
+/* Results of one step.
+ *   double build: tau @0, theta_hat @16; sizeof 48
+ *   float build: tau @0, theta_hat @8; sizeof 24
+ */
 typedef struct {
-    regfb_p52_real tau[REGFB_P52_N_JOINTS];       /* joint torques to apply until the next step [N m] */
-    regfb_p52_real theta_hat[REGFB_P52_N_THETA];  /* theta_hat after this step's update */
+    /* joint torques to apply until the next step [N m] */
+    regfb_p52_real tau[REGFB_P52_N_JOINTS];
+    regfb_p52_real theta_hat[REGFB_P52_N_THETA]; /* theta_hat after this step's update */
 } regfb_p52_outputs;
 
-/* Controller state: owned by the caller, written only by init and step. */
+/* Controller state: owned by the caller, written only by init and step.
+ *   double build: theta_hat @0, theta_hat_dot_prev @32, period @64, steps @72; sizeof 80
+ *   float build: theta_hat @0, theta_hat_dot_prev @16, period @32, steps @36; sizeof 40
+ */
 typedef struct {
     regfb_p52_real theta_hat[REGFB_P52_N_THETA];          /* current estimate theta_hat_k */
     regfb_p52_real theta_hat_dot_prev[REGFB_P52_N_THETA]; /* d theta_hat/dt of the previous step */
-    regfb_p52_real period;                              /* T [s] */
-    int32_t steps;                                  /* k, steps taken since init */
+    regfb_p52_real period;                                /* T [s] */
+    int32_t steps;                                        /* k, steps taken since init */
 } regfb_p52_state;
 
 /* Initialise the state from the parameters. Returns 0, or -1 if an argument is NULL or the
  * period is not a positive finite number. */
 int32_t regfb_p52_init(regfb_p52_state *state, const regfb_p52_params *params);
 
-/* One control step (see above). Returns 0, or -1 if an argument is NULL. The step counter
- * wraps after 2^31 - 1 steps (24.8 days at 1 kHz); call init again before that. */
+/* One control step (see above). Returns 0; -1 if an argument is NULL; -2 if in->measured is
+ * not 0 or 1, or (with measured = 1) an in->visible entry is not 0 or 1: then neither the state
+ * nor *out is changed. The step counter wraps after 2^31 - 1 steps (24.8 days at 1 kHz); call
+ * init again before that. */
 int32_t regfb_p52_step(regfb_p52_state *state, const regfb_p52_inputs *in,
                           regfb_p52_outputs *out);
 

@@ -73,7 +73,7 @@ int main(void)
 {
     regfb_elbow3_params params = REGFB_ELBOW3_PARAMS_DEFAULT;
     regfb_elbow3_state state;
-    regfb_elbow3_inputs in;
+    regfb_elbow3_inputs in = {0}; /* measured = 0: the controller uses the model's prediction */
     regfb_elbow3_outputs out;
     regfb_elbow3_real q[REGFB_ELBOW3_N_JOINTS] = { REGFB_ELBOW3_REAL_C(0.0, 0.0f), REGFB_ELBOW3_REAL_C(0.3, 0.3f), REGFB_ELBOW3_REAL_C(0.05, 0.05f) };
     regfb_elbow3_real qd[REGFB_ELBOW3_N_JOINTS] = { REGFB_ELBOW3_REAL_C(0.0, 0.0f), REGFB_ELBOW3_REAL_C(0.0, 0.0f), REGFB_ELBOW3_REAL_C(0.0, 0.0f) };
@@ -94,6 +94,17 @@ int main(void)
             in.q[i] = q[i];
             in.qd[i] = qd[i];
         }
+        /* With a camera (or another sensor of x), pass its measurement instead of the
+         * prediction; camera_read() stands for the application's driver:
+         *
+         *   if (camera_read(in.x_meas, in.visible) == 0) {   x_meas [m], visible[i] = 1 or 0
+         *       in.measured = 1;
+         *   } else {
+         *       in.measured = 0;                             no frame: the model's prediction
+         *   }
+         *
+         * A feature point with visible[i] = 0 gets no x-feedback and weight factor 0; its
+         * x_meas entries are not read. */
         if (k >= steps - last_period) {
             e = tracking_error(q, qd, (regfb_elbow3_real)k * REGFB_ELBOW3_PERIOD, state.theta_hat);
             worst_last = e > worst_last ? e : worst_last;

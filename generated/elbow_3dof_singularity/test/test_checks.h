@@ -72,7 +72,7 @@ static int32_t regfb_elbow3_test_report(const char *what, double worst)
     return fail;
 }
 
-/* controller: 232 vectors (random, singular, region-boundary states) */
+/* controller: 260 vectors (random, singular, region-boundary states) */
 static int32_t regfb_elbow3_check_controller(void)
 {
     int32_t k;
@@ -117,7 +117,7 @@ static int32_t regfb_elbow3_check_controller(void)
     return failures;
 }
 
-/* controller_tunable: 232 vectors (random, singular, region-boundary states) */
+/* controller_tunable: 260 vectors (random, singular, region-boundary states) */
 static int32_t regfb_elbow3_check_controller_tunable(void)
 {
     int32_t k;
@@ -166,7 +166,60 @@ static int32_t regfb_elbow3_check_controller_tunable(void)
     return failures;
 }
 
-/* diagnostics: 232 vectors (random, singular, region-boundary states) */
+/* controller_measured: 260 vectors (random, singular, region-boundary states) */
+static int32_t regfb_elbow3_check_controller_measured(void)
+{
+    int32_t k;
+    int32_t i;
+    int32_t failures = 0;
+    double worst_tau = 0.0;
+    double worst_theta_hat_dot = 0.0;
+    for (k = 0; k < REGFB_ELBOW3_VEC_CONTROLLER_MEASURED_COUNT; ++k) {
+        regfb_elbow3_real in_q[3];
+        regfb_elbow3_real in_qd[3];
+        regfb_elbow3_real in_t[1];
+        regfb_elbow3_real in_theta_hat[15];
+        regfb_elbow3_real in_x_meas[3];
+        regfb_elbow3_real in_visible[1];
+        regfb_elbow3_real out_tau[3];
+        regfb_elbow3_real out_theta_hat_dot[15];
+#ifdef REGFB_ELBOW3_SINGLE_PRECISION
+        if (regfb_elbow3_vec_controller_measured_exact_only[k]) {
+            continue; /* a discontinuity: rounding the inputs to float may cross it */
+        }
+#endif
+        for (i = 0; i < 3; ++i) {
+            in_q[i] = (regfb_elbow3_real)regfb_elbow3_vec_controller_measured_in_q[k][i];
+        }
+        for (i = 0; i < 3; ++i) {
+            in_qd[i] = (regfb_elbow3_real)regfb_elbow3_vec_controller_measured_in_qd[k][i];
+        }
+        for (i = 0; i < 1; ++i) {
+            in_t[i] = (regfb_elbow3_real)regfb_elbow3_vec_controller_measured_in_t[k][i];
+        }
+        for (i = 0; i < 15; ++i) {
+            in_theta_hat[i] = (regfb_elbow3_real)regfb_elbow3_vec_controller_measured_in_theta_hat[k][i];
+        }
+        for (i = 0; i < 3; ++i) {
+            in_x_meas[i] = (regfb_elbow3_real)regfb_elbow3_vec_controller_measured_in_x_meas[k][i];
+        }
+        for (i = 0; i < 1; ++i) {
+            in_visible[i] = (regfb_elbow3_real)regfb_elbow3_vec_controller_measured_in_visible[k][i];
+        }
+        (void)regfb_elbow3_controller_measured(in_q, in_qd, in_t[0], in_theta_hat, in_x_meas, in_visible[0], out_tau, out_theta_hat_dot);
+        for (i = 0; i < 3; ++i) {
+            regfb_elbow3_test_track(&worst_tau, (double)out_tau[i], regfb_elbow3_vec_controller_measured_out_tau[k][i], regfb_elbow3_vec_controller_measured_scale_tau);
+        }
+        for (i = 0; i < 15; ++i) {
+            regfb_elbow3_test_track(&worst_theta_hat_dot, (double)out_theta_hat_dot[i], regfb_elbow3_vec_controller_measured_out_theta_hat_dot[k][i], regfb_elbow3_vec_controller_measured_scale_theta_hat_dot);
+        }
+    }
+    failures += regfb_elbow3_test_report("controller_measured.tau", worst_tau);
+    failures += regfb_elbow3_test_report("controller_measured.theta_hat_dot", worst_theta_hat_dot);
+    return failures;
+}
+
+/* diagnostics: 260 vectors (random, singular, region-boundary states) */
 static int32_t regfb_elbow3_check_diagnostics(void)
 {
     int32_t k;
@@ -289,7 +342,7 @@ static int32_t regfb_elbow3_check_diagnostics(void)
     return failures;
 }
 
-/* plant: 232 vectors (random, singular, region-boundary states) */
+/* plant: 252 vectors (random, singular, region-boundary states) */
 static int32_t regfb_elbow3_check_plant(void)
 {
     int32_t k;
@@ -328,18 +381,23 @@ static int32_t regfb_elbow3_check_plant(void)
     return failures;
 }
 
-/* init + 200 steps of regfb_elbow3_step against the expected torques and theta_hat */
+/* init + 200 steps of regfb_elbow3_step against the expected torques and theta_hat; the steps
+ * alternate between the model's prediction (measured = 0) and measured x with noise,
+ * some with feature points not visible (see regfb_codegen.vectors.step_sequence) */
 static int32_t regfb_elbow3_check_step(void)
 {
     regfb_elbow3_params params = REGFB_ELBOW3_PARAMS_DEFAULT;
     regfb_elbow3_state state;
-    regfb_elbow3_inputs in;
+    regfb_elbow3_inputs in = {0};
     regfb_elbow3_outputs out;
     double worst_tau = 0.0;
+    double worst_tau_measured = 0.0;
     double worst_theta = 0.0;
     int32_t k;
     int32_t i;
     int32_t failures = 0;
+    int32_t measured = 0;
+    int32_t hidden = 0;
     if (regfb_elbow3_init(&state, &params) != 0) {
         printf("FAIL init\n");
         return 1;
@@ -349,19 +407,61 @@ static int32_t regfb_elbow3_check_step(void)
             in.q[i] = (regfb_elbow3_real)regfb_elbow3_vec_step_q[k][i];
             in.qd[i] = (regfb_elbow3_real)regfb_elbow3_vec_step_qd[k][i];
         }
+        in.measured = regfb_elbow3_vec_step_measured[k][0];
+        for (i = 0; i < REGFB_ELBOW3_N_FEATURES; ++i) {
+            in.visible[i] = regfb_elbow3_vec_step_visible[k][i];
+            hidden += in.measured == 1 && in.visible[i] == 0;
+        }
+        for (i = 0; i < REGFB_ELBOW3_N_X; ++i) {
+            in.x_meas[i] = (regfb_elbow3_real)regfb_elbow3_vec_step_x_meas[k][i];
+        }
+        measured += in.measured;
         if (regfb_elbow3_step(&state, &in, &out) != 0) {
             failures += 1;
         }
         for (i = 0; i < REGFB_ELBOW3_N_JOINTS; ++i) {
-            regfb_elbow3_test_track(&worst_tau, (double)out.tau[i], regfb_elbow3_vec_step_tau[k][i], regfb_elbow3_vec_step_tau_scale);
+            regfb_elbow3_test_track(in.measured ? &worst_tau_measured : &worst_tau, (double)out.tau[i], regfb_elbow3_vec_step_tau[k][i], regfb_elbow3_vec_step_tau_scale);
         }
         for (i = 0; i < REGFB_ELBOW3_N_THETA; ++i) {
             regfb_elbow3_test_track(&worst_theta, (double)out.theta_hat[i], regfb_elbow3_vec_step_theta_hat[k][i], regfb_elbow3_vec_step_theta_hat_scale);
         }
     }
+    printf("     step sequence: %ld steps, %ld with measurements, %ld invisible feature points\n",
+           (long)REGFB_ELBOW3_VEC_STEP_COUNT, (long)measured, (long)hidden);
     failures += regfb_elbow3_test_report("step.tau", worst_tau);
+    failures += regfb_elbow3_test_report("step.measured.tau", worst_tau_measured);
     failures += regfb_elbow3_test_report("step.theta_hat", worst_theta);
     return failures;
+}
+
+/* the flags of regfb_elbow3_inputs: values other than 0 and 1 are rejected (-2) and change nothing;
+ * with measured = 0 the visibility flags are not read */
+static int32_t regfb_elbow3_check_step_flags(void)
+{
+    regfb_elbow3_params params = REGFB_ELBOW3_PARAMS_DEFAULT;
+    regfb_elbow3_state state;
+    regfb_elbow3_inputs in = {0};
+    regfb_elbow3_outputs out;
+    int32_t i;
+    int32_t fail = 0;
+    if (regfb_elbow3_init(&state, &params) != 0) {
+        printf("FAIL init\n");
+        return 1;
+    }
+    for (i = 0; i < REGFB_ELBOW3_N_JOINTS; ++i) {
+        in.q[i] = (regfb_elbow3_real)regfb_elbow3_vec_step_q[0][i];
+        out.tau[i] = REGFB_ELBOW3_REAL_C(7.0, 7.0f);
+    }
+    in.measured = 2;
+    fail |= regfb_elbow3_step(&state, &in, &out) != -2;
+    in.measured = 1;
+    in.visible[0] = -1;
+    fail |= regfb_elbow3_step(&state, &in, &out) != -2;
+    fail |= state.steps != 0 || out.tau[0] != REGFB_ELBOW3_REAL_C(7.0, 7.0f);
+    in.measured = 0;
+    fail |= regfb_elbow3_step(&state, &in, &out) != 0 || state.steps != 1;
+    printf("%s step.flags (invalid measured / visible rejected)\n", fail ? "FAIL" : "ok  ");
+    return fail;
 }
 
 /* Every check; returns the number of failed ones. */
@@ -370,9 +470,11 @@ static int32_t regfb_elbow3_check_all(void)
     int32_t failures = 0;
     failures += regfb_elbow3_check_controller();
     failures += regfb_elbow3_check_controller_tunable();
+    failures += regfb_elbow3_check_controller_measured();
     failures += regfb_elbow3_check_diagnostics();
     failures += regfb_elbow3_check_plant();
     failures += regfb_elbow3_check_step();
+    failures += regfb_elbow3_check_step_flags();
     return failures;
 }
 

@@ -5,10 +5,14 @@
  */
 /* Floating-point safety (host, glibc): with FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW trapping,
  * run the golden vectors, 100000 random states across the workspace and the exact
- * singular configurations through regfb_elbow3_step and regfb_elbow3_controller. A trap
+ * singular configurations through regfb_elbow3_step and regfb_elbow3_controller, and each
+ * state also through regfb_elbow3_step with a measurement: x_meas = x(q) (from
+ * regfb_elbow3_diagnostics) plus noise with every feature point visible, and x_meas = NaN with
+ * no point visible (the entries of an invisible point must not be read). A trap
  * (SIGFPE) ends the program with status 2; success is status 0. */
 #define _GNU_SOURCE
 #include <fenv.h>
+#include <math.h>
 #include <signal.h>
 #include <stdlib.h>
 #include <unistd.h>
@@ -39,7 +43,7 @@ static int32_t run_state(const double *q, const double *qd, double t, const doub
 {
     regfb_elbow3_params params = REGFB_ELBOW3_PARAMS_DEFAULT;
     regfb_elbow3_state state;
-    regfb_elbow3_inputs in;
+    regfb_elbow3_inputs in = {0};
     regfb_elbow3_outputs out;
     regfb_elbow3_real theta_hat[REGFB_ELBOW3_N_THETA];
     regfb_elbow3_real tau[REGFB_ELBOW3_N_JOINTS];
@@ -58,6 +62,39 @@ static int32_t run_state(const double *q, const double *qd, double t, const doub
     }
     if (regfb_elbow3_controller(in.q, in.qd, (regfb_elbow3_real)t, theta_hat, tau, theta_hat_dot) != 0) {
         return 1;
+    }
+    {
+        /* the same state measured: x(q) from the diagnostics plus noise, all points visible;
+         * then no point visible and x_meas NaN */
+        regfb_elbow3_real x[REGFB_ELBOW3_N_X], x_d[REGFB_ELBOW3_N_X], x_dn[REGFB_ELBOW3_N_X], w[REGFB_ELBOW3_N_FEATURES];
+        regfb_elbow3_real de_x[REGFB_ELBOW3_N_X], de_r[REGFB_ELBOW3_N_R], s[REGFB_ELBOW3_N_JOINTS], qd_r[REGFB_ELBOW3_N_JOINTS];
+        regfb_elbow3_real V[1], Vdot[1], r_active[1], x_active[1], det_B[1];
+        (void)regfb_elbow3_diagnostics(in.q, in.qd, (regfb_elbow3_real)t, theta_hat, theta_hat, x, x_d, x_dn, w,
+                                       de_x, de_r, s, qd_r, V, Vdot, r_active, x_active, det_B);
+        in.measured = 1;
+        for (i = 0; i < REGFB_ELBOW3_N_X; ++i) {
+            in.x_meas[i] = x[i] + (regfb_elbow3_real)uniform(-1e-4, 1e-4);
+        }
+        for (i = 0; i < REGFB_ELBOW3_N_FEATURES; ++i) {
+            in.visible[i] = 1;
+        }
+        if (regfb_elbow3_init(&state, &params) != 0 || regfb_elbow3_step(&state, &in, &out) != 0) {
+            return 1;
+        }
+        for (i = 0; i < REGFB_ELBOW3_N_X; ++i) {
+            in.x_meas[i] = (regfb_elbow3_real)NAN;
+        }
+        for (i = 0; i < REGFB_ELBOW3_N_FEATURES; ++i) {
+            in.visible[i] = 0;
+        }
+        if (regfb_elbow3_init(&state, &params) != 0 || regfb_elbow3_step(&state, &in, &out) != 0) {
+            return 1;
+        }
+        for (i = 0; i < REGFB_ELBOW3_N_JOINTS; ++i) {
+            if (out.tau[i] - out.tau[i] != REGFB_ELBOW3_REAL_C(0.0, 0.0f)) {
+                return 1; /* not finite: the NaN of an invisible point was read */
+            }
+        }
     }
     return 0;
 }

@@ -73,7 +73,7 @@ int main(void)
 {
     regfb_p52_params params = REGFB_P52_PARAMS_DEFAULT;
     regfb_p52_state state;
-    regfb_p52_inputs in;
+    regfb_p52_inputs in = {0}; /* measured = 0: the controller uses the model's prediction */
     regfb_p52_outputs out;
     regfb_p52_real q[REGFB_P52_N_JOINTS] = { REGFB_P52_REAL_C(1.190726252837246, 1.1907263f), REGFB_P52_REAL_C(1.085118366349708, 1.0851184f) };
     regfb_p52_real qd[REGFB_P52_N_JOINTS] = { REGFB_P52_REAL_C(0.0, 0.0f), REGFB_P52_REAL_C(0.0, 0.0f) };
@@ -94,6 +94,17 @@ int main(void)
             in.q[i] = q[i];
             in.qd[i] = qd[i];
         }
+        /* With a camera (or another sensor of x), pass its measurement instead of the
+         * prediction; camera_read() stands for the application's driver:
+         *
+         *   if (camera_read(in.x_meas, in.visible) == 0) {   x_meas [V], visible[i] = 1 or 0
+         *       in.measured = 1;   (and in.r_meas from the sensor of r)
+         *   } else {
+         *       in.measured = 0;                             no frame: the model's prediction
+         *   }
+         *
+         * A feature point with visible[i] = 0 gets no x-feedback and weight factor 0; its
+         * x_meas entries are not read. */
         if (k >= steps - last_period) {
             e = tracking_error(q, qd, (regfb_p52_real)k * REGFB_P52_PERIOD, state.theta_hat);
             worst_last = e > worst_last ? e : worst_last;

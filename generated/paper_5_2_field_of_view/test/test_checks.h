@@ -72,7 +72,7 @@ static int32_t regfb_p52_test_report(const char *what, double worst)
     return fail;
 }
 
-/* controller: 208 vectors (random, singular, region-boundary states) */
+/* controller: 240 vectors (random, singular, region-boundary states) */
 static int32_t regfb_p52_check_controller(void)
 {
     int32_t k;
@@ -117,7 +117,7 @@ static int32_t regfb_p52_check_controller(void)
     return failures;
 }
 
-/* controller_tunable: 208 vectors (random, singular, region-boundary states) */
+/* controller_tunable: 240 vectors (random, singular, region-boundary states) */
 static int32_t regfb_p52_check_controller_tunable(void)
 {
     int32_t k;
@@ -166,7 +166,7 @@ static int32_t regfb_p52_check_controller_tunable(void)
     return failures;
 }
 
-/* controller_measured: 208 vectors (random, singular, region-boundary states) */
+/* controller_measured: 240 vectors (random, singular, region-boundary states) */
 static int32_t regfb_p52_check_controller_measured(void)
 {
     int32_t k;
@@ -223,7 +223,7 @@ static int32_t regfb_p52_check_controller_measured(void)
     return failures;
 }
 
-/* diagnostics: 208 vectors (random, singular, region-boundary states) */
+/* diagnostics: 240 vectors (random, singular, region-boundary states) */
 static int32_t regfb_p52_check_diagnostics(void)
 {
     int32_t k;
@@ -346,7 +346,7 @@ static int32_t regfb_p52_check_diagnostics(void)
     return failures;
 }
 
-/* plant: 208 vectors (random, singular, region-boundary states) */
+/* plant: 232 vectors (random, singular, region-boundary states) */
 static int32_t regfb_p52_check_plant(void)
 {
     int32_t k;
@@ -385,18 +385,23 @@ static int32_t regfb_p52_check_plant(void)
     return failures;
 }
 
-/* init + 200 steps of regfb_p52_step against the expected torques and theta_hat */
+/* init + 200 steps of regfb_p52_step against the expected torques and theta_hat; the steps
+ * alternate between the model's prediction (measured = 0) and measured x, r with noise,
+ * some with feature points not visible (see regfb_codegen.vectors.step_sequence) */
 static int32_t regfb_p52_check_step(void)
 {
     regfb_p52_params params = REGFB_P52_PARAMS_DEFAULT;
     regfb_p52_state state;
-    regfb_p52_inputs in;
+    regfb_p52_inputs in = {0};
     regfb_p52_outputs out;
     double worst_tau = 0.0;
+    double worst_tau_measured = 0.0;
     double worst_theta = 0.0;
     int32_t k;
     int32_t i;
     int32_t failures = 0;
+    int32_t measured = 0;
+    int32_t hidden = 0;
     if (regfb_p52_init(&state, &params) != 0) {
         printf("FAIL init\n");
         return 1;
@@ -406,19 +411,64 @@ static int32_t regfb_p52_check_step(void)
             in.q[i] = (regfb_p52_real)regfb_p52_vec_step_q[k][i];
             in.qd[i] = (regfb_p52_real)regfb_p52_vec_step_qd[k][i];
         }
+        in.measured = regfb_p52_vec_step_measured[k][0];
+        for (i = 0; i < REGFB_P52_N_FEATURES; ++i) {
+            in.visible[i] = regfb_p52_vec_step_visible[k][i];
+            hidden += in.measured == 1 && in.visible[i] == 0;
+        }
+        for (i = 0; i < REGFB_P52_N_X; ++i) {
+            in.x_meas[i] = (regfb_p52_real)regfb_p52_vec_step_x_meas[k][i];
+        }
+        for (i = 0; i < REGFB_P52_N_R; ++i) {
+            in.r_meas[i] = (regfb_p52_real)regfb_p52_vec_step_r_meas[k][i];
+        }
+        measured += in.measured;
         if (regfb_p52_step(&state, &in, &out) != 0) {
             failures += 1;
         }
         for (i = 0; i < REGFB_P52_N_JOINTS; ++i) {
-            regfb_p52_test_track(&worst_tau, (double)out.tau[i], regfb_p52_vec_step_tau[k][i], regfb_p52_vec_step_tau_scale);
+            regfb_p52_test_track(in.measured ? &worst_tau_measured : &worst_tau, (double)out.tau[i], regfb_p52_vec_step_tau[k][i], regfb_p52_vec_step_tau_scale);
         }
         for (i = 0; i < REGFB_P52_N_THETA; ++i) {
             regfb_p52_test_track(&worst_theta, (double)out.theta_hat[i], regfb_p52_vec_step_theta_hat[k][i], regfb_p52_vec_step_theta_hat_scale);
         }
     }
+    printf("     step sequence: %ld steps, %ld with measurements, %ld invisible feature points\n",
+           (long)REGFB_P52_VEC_STEP_COUNT, (long)measured, (long)hidden);
     failures += regfb_p52_test_report("step.tau", worst_tau);
+    failures += regfb_p52_test_report("step.measured.tau", worst_tau_measured);
     failures += regfb_p52_test_report("step.theta_hat", worst_theta);
     return failures;
+}
+
+/* the flags of regfb_p52_inputs: values other than 0 and 1 are rejected (-2) and change nothing;
+ * with measured = 0 the visibility flags are not read */
+static int32_t regfb_p52_check_step_flags(void)
+{
+    regfb_p52_params params = REGFB_P52_PARAMS_DEFAULT;
+    regfb_p52_state state;
+    regfb_p52_inputs in = {0};
+    regfb_p52_outputs out;
+    int32_t i;
+    int32_t fail = 0;
+    if (regfb_p52_init(&state, &params) != 0) {
+        printf("FAIL init\n");
+        return 1;
+    }
+    for (i = 0; i < REGFB_P52_N_JOINTS; ++i) {
+        in.q[i] = (regfb_p52_real)regfb_p52_vec_step_q[0][i];
+        out.tau[i] = REGFB_P52_REAL_C(7.0, 7.0f);
+    }
+    in.measured = 2;
+    fail |= regfb_p52_step(&state, &in, &out) != -2;
+    in.measured = 1;
+    in.visible[0] = -1;
+    fail |= regfb_p52_step(&state, &in, &out) != -2;
+    fail |= state.steps != 0 || out.tau[0] != REGFB_P52_REAL_C(7.0, 7.0f);
+    in.measured = 0;
+    fail |= regfb_p52_step(&state, &in, &out) != 0 || state.steps != 1;
+    printf("%s step.flags (invalid measured / visible rejected)\n", fail ? "FAIL" : "ok  ");
+    return fail;
 }
 
 /* Every check; returns the number of failed ones. */
@@ -431,6 +481,7 @@ static int32_t regfb_p52_check_all(void)
     failures += regfb_p52_check_diagnostics();
     failures += regfb_p52_check_plant();
     failures += regfb_p52_check_step();
+    failures += regfb_p52_check_step_flags();
     return failures;
 }
 

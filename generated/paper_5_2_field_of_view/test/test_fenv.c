@@ -9,6 +9,7 @@
  * (SIGFPE) ends the program with status 2; success is status 0. */
 #define _GNU_SOURCE
 #include <fenv.h>
+#include <math.h>
 #include <signal.h>
 #include <stdlib.h>
 #include <unistd.h>
@@ -39,7 +40,7 @@ static int32_t run_state(const double *q, const double *qd, double t, const doub
 {
     regfb_p52_params params = REGFB_P52_PARAMS_DEFAULT;
     regfb_p52_state state;
-    regfb_p52_inputs in;
+    regfb_p52_inputs in = {0};
     regfb_p52_outputs out;
     regfb_p52_real theta_hat[REGFB_P52_N_THETA];
     regfb_p52_real tau[REGFB_P52_N_JOINTS];
