@@ -3,7 +3,8 @@
 # gravity on. The paper gives the regions (10)-(12) but no numbers for this arm; every number
 # below is a choice, marked "CHOICE" with the reason (equations: ../shared/design/equations.md).
 #
-# Singular sets (Eq. 9, det J_x = [l2 cos q2 + l3 cos(q2+q3)] l3 l2 sin q3):
+# Singular sets (Eq. 9, det J_x = [l2 cos q2 + l3 cos(q2+q3)] l3 l2 sin q3; with the DH axes
+# below the model's det J_x is exactly minus this, see tests/test_elbow_3dof.py):
 #   q3 = 0    arm stretched (tip on the reach sphere |x - shoulder| = l2 + l3 = 0.70 m)
 #   q3 = pi   arm folded (with l2 = l3 the tip is AT the shoulder, i.e. also on the base axis)
 #   rho = 0   tip on the base axis, rho = l2 cos q2 + l3 cos(q2+q3) = horizontal reach of the tip
