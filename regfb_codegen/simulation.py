@@ -494,18 +494,22 @@ def compute_metrics(t: np.ndarray, tau: np.ndarray, diagnostics: Mapping[str, np
         x_on = np.flatnonzero(np.asarray(diagnostics["x_active"], dtype=float).reshape(-1) > 0.5)
         out["time_x_first_active"] = float(t[x_on[0]]) if x_on.size else None
     if "visible" in diagnostics:
-        out.update(_visibility_metrics(t, diagnostics))
+        out.update(_visibility_metrics(t, diagnostics, tau))
     out["x_start"] = [float(v) for v in x[0]]
     out["x_end"] = [float(v) for v in x[-1]]
     return out
 
 
-def _visibility_metrics(t: np.ndarray, diag: Mapping[str, np.ndarray]) -> dict[str, Any]:
+def _visibility_metrics(t: np.ndarray, diag: Mapping[str, np.ndarray],
+                        tau: np.ndarray | None = None, window: int = 50) -> dict[str, Any]:
     """``x_used_while_invisible``: samples at which a feature point the sensor could not see
     still had x-feedback (a non-zero block of de_x) or weight (must be 0);
     ``time_first_visible`` (every point visible), ``time_invisible`` (total time with some point
-    not visible), ``time_all_visible_from`` (from then on always visible; ``None`` if not
-    visible at the end)."""
+    not visible), ``time_hidden_after_first_visible`` (of that, the time after the first
+    sighting: occlusions), ``time_all_visible_from`` (from then on always visible; ``None`` if
+    not visible at the end), ``visibility_switches`` (changes of any flag) and
+    ``torque_max_jump_at_visibility_switch`` (``max |tau[k+1] - tau[k]|_inf`` within ``window``
+    samples of a switch; ``None`` without switches)."""
     vis = _as2d(diag["visible"]) > 0.5
     w = _as2d(diag["w"])
     de = _as2d(diag["de_x"])
@@ -519,12 +523,26 @@ def _visibility_metrics(t: np.ndarray, diag: Mapping[str, np.ndarray]) -> dict[s
     dt = np.diff(t, append=t[-1] + (t[1] - t[0] if t.size > 1 else 0.0))
     first = np.flatnonzero(allv)
     off = np.flatnonzero(~allv)
+    after = np.zeros(t.size, dtype=bool)
+    if first.size:
+        after[first[0]:] = True
+    switches = np.flatnonzero(np.any(vis[1:] != vis[:-1], axis=1)) if t.size > 1 else np.array([])
+    jump = None
+    if tau is not None and switches.size and t.size > 1:
+        dtau = np.max(np.abs(np.diff(_as2d(tau), axis=0)), axis=1)
+        near = np.zeros(dtau.size, dtype=bool)
+        for k in switches:
+            near[max(0, k - window):k + window + 1] = True
+        jump = float(np.max(dtau[near]))
     return {
         "x_used_while_invisible": int(np.count_nonzero(used)),
         "time_first_visible": float(t[first[0]]) if first.size else None,
         "time_invisible": float(np.sum(dt[~allv])),
+        "time_hidden_after_first_visible": float(np.sum(dt[~allv & after])),
         "time_all_visible_from": (float(t[0]) if not off.size else
                                   (float(t[off[-1] + 1]) if off[-1] + 1 < t.size else None)),
+        "visibility_switches": int(switches.size),
+        "torque_max_jump_at_visibility_switch": jump,
     }
 
 

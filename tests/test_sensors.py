@@ -113,3 +113,18 @@ def test_prediction_equals_a_perfect_sensor(spec_path):
     c = simulate(build(load_spec(p)), backend="symbolic", mode="sampled")
     np.testing.assert_allclose(a.tau, c.tau, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(a.q, c.q, rtol=1e-9, atol=1e-12)
+
+
+def test_visibility_metrics(run):
+    """The visibility metrics against the flags recorded in the run."""
+    m, vis, t = run.metrics, run.visible[:, 0] > 0.5, run.t
+    k = int(np.argmax(vis))
+    assert m["time_first_visible"] == t[k]
+    assert m["visibility_switches"] == int(np.count_nonzero(vis[1:] != vis[:-1]))
+    assert m["time_invisible"] == pytest.approx(np.count_nonzero(~vis) / 1000.0)
+    assert m["time_hidden_after_first_visible"] == pytest.approx(
+        np.count_nonzero(~vis[k:]) / 1000.0, abs=1e-12)
+    win = slice(max(0, k - 51), k + 51)
+    jumps = np.max(np.abs(np.diff(run.tau[win], axis=0)), axis=1)
+    assert m["torque_max_jump_at_visibility_switch"] >= jumps.max() - 1e-15 or \
+        m["visibility_switches"] > 1
