@@ -47,8 +47,10 @@
     ``gcc -std=c99 -O2 -c <prefix>_core.c`` (the parts in ``generate_and_compile_breakdown_s``).
     ``render_cm4_measurement`` is the part of the render spent in
     :func:`regfb_codegen.firmware_report.measure_controller` (Cortex-M4 cross compiles for the
-    size and stack figures of ``manifest.json``); ``generate_and_compile_without_cm4_s`` is the
-    total without it.
+    size and stack figures of ``manifest.json``; its cache is off during the bench's render, so
+    the generation is a cold one); ``generate_and_compile_without_cm4_s`` is the total without
+    it (about what a regeneration of unchanged sources costs, the figures then come from the
+    cache).
 ``generated_code_bytes``
     ``core_c``: size of ``<prefix>_core.c``; ``core_object_text``: ``.text`` of its object
     (``size -A``); ``controller_text``: the symbol ``<prefix>_core_controller`` (``nm -S``).
@@ -60,7 +62,8 @@
     compares the last two runs sample by sample.
 
 With ``scaling`` (``regfb bench --scaling``) the specs of :func:`scaling_variants` (a 3-DOF
-arm, a planar 8-link arm with 1, 2 and 4 feature points) are measured too, with
+arm, a planar 8-link arm with 1, 2 and 4 feature points) not benchmarked already are measured
+too, with
 ``scaling_only`` (generation, code size, C step and callgrind), for the scaling table
 (:func:`scaling_rows`).
 
@@ -474,11 +477,17 @@ def _callgrind_total(exe: Path, count: int, work: Path) -> int:
 def _timed_cm4_measurement() -> Iterator[list[float]]:
     """Time :func:`regfb_codegen.firmware_report.measure_controller` while
     :func:`regfb_codegen.codegen.render` runs it (the Cortex-M4 size and stack figures of
-    ``manifest.json``: cross compiles of the controller); yields the list of durations."""
+    ``manifest.json``: cross compiles of the controller); yields the list of durations.
+
+    The measurement's cache is switched off meanwhile (``REGFB_NO_CACHE``): the bench times a
+    cold generation, whatever the cache holds (a regeneration of unchanged sources reads the
+    cached figures instead: about the time without the measurement)."""
     from . import firmware_report
 
     orig = firmware_report.measure_controller
     spent: list[float] = []
+    no_cache = os.environ.get("REGFB_NO_CACHE")
+    os.environ["REGFB_NO_CACHE"] = "1"
 
     def timed(*args: Any, **kwargs: Any) -> Any:
         t0 = time.perf_counter()
@@ -492,6 +501,10 @@ def _timed_cm4_measurement() -> Iterator[list[float]]:
         yield spent
     finally:
         firmware_report.measure_controller = orig  # type: ignore[assignment]
+        if no_cache is None:
+            os.environ.pop("REGFB_NO_CACHE", None)
+        else:
+            os.environ["REGFB_NO_CACHE"] = no_cache
 
 
 def _load_reference(spec_path: Path) -> tuple[Any, str | None]:
@@ -1037,10 +1050,12 @@ def formulation_comparison() -> list[dict[str, Any]]:
 
 
 def scaling_variants(out_dir: str | os.PathLike[str]) -> list[Path]:
-    """Write the specs of the scaling table that are not committed specs into ``out_dir``: the
-    3-DOF elbow arm (:func:`_elbow_3dof`) and the planar 8-link arm with 1, 2 and 4 image
-    feature points (:func:`_planar8_image`), built from ``specs/dh_6dof_cartesian.yaml`` and
-    ``specs/paper_5_1_singularity.yaml``. Returns the paths (empty when ``specs/`` is absent)."""
+    """The specs of the scaling table beyond the ones benchmarked: a 3-DOF arm, the committed
+    ``specs/elbow_3dof_singularity.yaml`` when it exists, else :func:`_elbow_3dof` written into
+    ``out_dir``; and the planar 8-link arm with 1, 2 and 4 image feature points
+    (:func:`_planar8_image`) written into ``out_dir``; built from
+    ``specs/dh_6dof_cartesian.yaml`` and ``specs/paper_5_1_singularity.yaml``. Returns the paths
+    (empty when ``specs/`` is absent)."""
     import yaml
 
     dh6, p51 = SPECS_DIR / "dh_6dof_cartesian.yaml", SPECS_DIR / "paper_5_1_singularity.yaml"
@@ -1048,9 +1063,10 @@ def scaling_variants(out_dir: str | os.PathLike[str]) -> list[Path]:
         return []
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    docs = [_elbow_3dof(_read_yaml(dh6))]
+    elbow = SPECS_DIR / "elbow_3dof_singularity.yaml"
+    paths = [elbow] if elbow.is_file() else []
+    docs = [] if paths else [_elbow_3dof(_read_yaml(dh6))]
     docs += [_planar8_image(_read_yaml(p51), m) for m in sorted(PLANAR8_POINTS)]
-    paths = []
     for d in docs:
         path = out / f"{d['name']}.yaml"
         path.write_text(yaml.safe_dump(d, sort_keys=False), encoding="utf-8")
@@ -1078,10 +1094,15 @@ def bench(spec_paths: Sequence[str | os.PathLike[str]], *, quick: bool = False,
     extra: dict[str, Any] = {}
     if scaling:
         with tempfile.TemporaryDirectory(prefix="regfb-bench-variants-") as tmp:
+            from .spec import load_spec
+
             for path in scaling_variants(tmp):
+                if load_spec(path).name in specs:  # benchmarked in full already
+                    continue
                 say = (lambda msg, _p=path.name: log(f"{_p}: {msg}")) if log else None
                 r = bench_spec(path, quick=quick, log=say, scaling_only=True)
-                r["spec"] = f"(regfb_codegen.bench.scaling_variants) {path.name}"
+                if Path(tmp) in path.parents:
+                    r["spec"] = f"(regfb_codegen.bench.scaling_variants) {path.name}"
                 extra[r["name"]] = r
     passed = all(
         r["c_harness_check"]["passed"]

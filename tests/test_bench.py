@@ -170,11 +170,18 @@ def test_scaling_table_takes_any_specs(result):
 def test_scaling_variants_are_valid_specs(tmp_path):
     """The specs regfb bench --scaling adds: they load, and have the dimensions the table needs
     (2, 3, 6 joints with the committed specs; 1, 2 and 4 feature points with dim x <= n)."""
-    from regfb_codegen.bench import PLANAR8_POINTS, scaling_variants
+    from regfb_codegen.bench import PLANAR8_POINTS, _elbow_3dof, _read_yaml, scaling_variants
 
     paths = scaling_variants(tmp_path)
     specs = {p.stem: load_spec(p) for p in paths}
-    dh3 = specs["bench_dh_3dof_elbow"]
+    three = [sp for sp in specs.values() if sp.robot.n == 3]
+    assert len(three) == 1 and three[0].robot.kind == "dh" and three[0].x.kind == "cartesian"
+    # the 3-DOF fallback (when the committed elbow spec is absent) is a valid spec too
+    import yaml
+
+    doc = _elbow_3dof(_read_yaml(ROOT / "specs" / "dh_6dof_cartesian.yaml"))
+    (tmp_path / "dh3.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+    dh3 = load_spec(tmp_path / "dh3.yaml")
     assert dh3.robot.kind == "dh" and dh3.robot.n == 3 and dh3.x.kind == "cartesian"
     for m, links in PLANAR8_POINTS.items():
         sp = specs[f"bench_planar8_image_m{m}"]

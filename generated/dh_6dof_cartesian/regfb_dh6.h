@@ -102,7 +102,7 @@ extern "C" {
  *   theta_hat_dot[36]  adaptation law (55): d theta_hat / dt
  *
  * Returns 0 (it cannot fail).
- * Work memory: 393 regfb_dh6_real on the stack (in regfb_dh6_core_controller), no heap.
+ * Work memory: 348 regfb_dh6_real on the stack (in regfb_dh6_core_controller), no heap.
  */
 int32_t regfb_dh6_controller(
     const regfb_dh6_real q[6],
@@ -217,7 +217,7 @@ int32_t regfb_dh6_controller(
  *   theta_hat_dot[36]  adaptation law (55): d theta_hat / dt
  *
  * Returns 0 (it cannot fail).
- * Work memory: 394 regfb_dh6_real on the stack (in regfb_dh6_core_controller_tunable), no heap.
+ * Work memory: 349 regfb_dh6_real on the stack (in regfb_dh6_core_controller_tunable), no heap.
  */
 int32_t regfb_dh6_controller_tunable(
     const regfb_dh6_real q[6],
@@ -294,7 +294,7 @@ int32_t regfb_dh6_controller_tunable(
  *   theta_hat_dot[36]  adaptation law (55): d theta_hat / dt
  *
  * Returns 0 (it cannot fail).
- * Work memory: 392 regfb_dh6_real on the stack (in regfb_dh6_core_controller_measured), no heap.
+ * Work memory: 348 regfb_dh6_real on the stack (in regfb_dh6_core_controller_measured), no heap.
  */
 int32_t regfb_dh6_controller_measured(
     const regfb_dh6_real q[6],
@@ -424,7 +424,7 @@ int32_t regfb_dh6_controller_measured(
  *   det_B[1]        det(I_n - J_x^+ A J_x), the matrix inverted in (53)
  *
  * Returns 0 (it cannot fail).
- * Work memory: 195 regfb_dh6_real on the stack (in regfb_dh6_core_diagnostics), no heap.
+ * Work memory: 174 regfb_dh6_real on the stack (in regfb_dh6_core_diagnostics), no heap.
  */
 int32_t regfb_dh6_diagnostics(
     const regfb_dh6_real q[6],
@@ -525,7 +525,7 @@ int32_t regfb_dh6_diagnostics(
  *   qdd[6]  joint accelerations d^2q/dt^2 [rad/s^2]
  *
  * Returns 0 (it cannot fail).
- * Work memory: 258 regfb_dh6_real on the stack (in regfb_dh6_core_plant), no heap.
+ * Work memory: 272 regfb_dh6_real on the stack (in regfb_dh6_core_plant), no heap.
  */
 int32_t regfb_dh6_plant(
     const regfb_dh6_real q[6],

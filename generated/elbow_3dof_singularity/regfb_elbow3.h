@@ -81,7 +81,7 @@ extern "C" {
  *   theta_hat_dot[15]  adaptation law (55): d theta_hat / dt
  *
  * Returns 0 (it cannot fail).
- * Work memory: 262 regfb_elbow3_real on the stack (in regfb_elbow3_core_controller), no heap.
+ * Work memory: 242 regfb_elbow3_real on the stack (in regfb_elbow3_core_controller), no heap.
  */
 int32_t regfb_elbow3_controller(
     const regfb_elbow3_real q[3],
@@ -151,7 +151,7 @@ int32_t regfb_elbow3_controller(
  *   theta_hat_dot[15]  adaptation law (55): d theta_hat / dt
  *
  * Returns 0 (it cannot fail).
- * Work memory: 262 regfb_elbow3_real on the stack (in regfb_elbow3_core_controller_tunable), no heap.
+ * Work memory: 242 regfb_elbow3_real on the stack (in regfb_elbow3_core_controller_tunable), no heap.
  */
 int32_t regfb_elbow3_controller_tunable(
     const regfb_elbow3_real q[3],
@@ -207,7 +207,7 @@ int32_t regfb_elbow3_controller_tunable(
  *   theta_hat_dot[15]  adaptation law (55): d theta_hat / dt
  *
  * Returns 0 (it cannot fail).
- * Work memory: 263 regfb_elbow3_real on the stack (in regfb_elbow3_core_controller_measured), no heap.
+ * Work memory: 243 regfb_elbow3_real on the stack (in regfb_elbow3_core_controller_measured), no heap.
  */
 int32_t regfb_elbow3_controller_measured(
     const regfb_elbow3_real q[3],
@@ -366,7 +366,7 @@ int32_t regfb_elbow3_diagnostics(
  *   qdd[3]  joint accelerations d^2q/dt^2 [rad/s^2]
  *
  * Returns 0 (it cannot fail).
- * Work memory: 111 regfb_elbow3_real on the stack (in regfb_elbow3_core_plant), no heap.
+ * Work memory: 125 regfb_elbow3_real on the stack (in regfb_elbow3_core_plant), no heap.
  */
 int32_t regfb_elbow3_plant(
     const regfb_elbow3_real q[3],
