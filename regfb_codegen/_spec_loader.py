@@ -1214,9 +1214,10 @@ class _Builder:
         tv = self.task_vars[0 if sym == "r" else 1]
         m = c.mapping(value, p, (), ("camera", "field_of_view", "occlusions", "visibility",
                                      "noise", "seed"), f" (the sensor of {sym})")
-        if tv.kind == "joint":
-            raise c.error(p, f"a sensor model needs task.{sym}.kind 'cartesian' or 'image' "
-                          f"(r = q is measured by the joint encoders), found 'joint'")
+        if tv.kind == "joint" or (sym == "r" and tv.kind != "image"):
+            need = "'image'" if sym == "r" else "'cartesian' or 'image'"
+            raise c.error(p, f"a sensor model needs task.{sym}.kind {need} (a joint or Cartesian "
+                          f"r is computed from the joint encoders), found '{tv.kind}'")
         camera = None
         if "camera" in m:
             if tv.kind != "image":

@@ -297,7 +297,9 @@ def build(spec: Spec, *, dh_formulation: str | None = None) -> Model:
 
     # substitutions: the model's prediction (x = x(q), r = r(q), every point visible), and the
     # measured form (r = r(q) unless r comes from a sensor)
-    r_measured = spec.r.kind != "joint"
+    # r comes from a sensor only when it is an image (a camera gives it, e.g. the wide-angle
+    # camera of Eq. 17); a joint or Cartesian r is computed from the encoders, r = r(q)
+    r_measured = spec.r.kind == "image"
     pred_in, pred_out = [xs, rs, vis], [x_q, r_q, ca.SX(ca.DM.ones(m))]
     meas_in = [q, qd, t, th_hat, xs, vis] + ([rs] if r_measured else [])
     meas_names = ["q", "qd", "t", "theta_hat", "x_meas", "visible"] + (["r_meas"] if r_measured else [])

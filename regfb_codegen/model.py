@@ -38,7 +38,7 @@ diagnostics_   q, qd, t, theta_hat, theta, x_meas,    as diagnostics            
 measured       visible (, r_meas)
 ============== ===================================== =============================================
 
-``controller_measured`` takes the measured x (and r, when r is not the joint vector) instead of
+``controller_measured`` takes the measured x (and r, when r is an image: a camera gives it) instead of
 the model's prediction from q, and a visibility flag per feature point (1.0 visible, 0.0 not):
 where a feature point is not visible its x-feedback and weight are zero (so its x_d = x_c,
 A = 0, xd_f = 0). ``J_x``, ``J_r`` and the motion of x and r in ``qdd_r`` come from the model.

@@ -139,7 +139,7 @@ def sensor_model(model: Any) -> SensorModel | None:
         visibility=bool(sx.visibility) if sx is not None else False,
         noise_x=float(sx.noise) if sx is not None else 0.0,
         noise_r=float(sr.noise) if sr is not None else 0.0,
-        measure_r=spec.r.kind != "joint",
+        measure_r=spec.r.kind == "image",
         rng_x=np.random.default_rng(sx.seed if sx is not None else 0),
         rng_r=np.random.default_rng(sr.seed if sr is not None else 0),
     )

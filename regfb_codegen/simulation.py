@@ -37,7 +37,7 @@ Sensors
 With ``simulation.sensors`` in the spec (:mod:`regfb_codegen.sensors`), the controller under test
 is the measured form ``controller_measured``: at every call it gets the true camera's image of
 each visible feature point (plus noise), ``visible = 0`` and zeros for the others, and the
-measured r when r is not the joint vector. The diagnostics are then those of the measured law
+measured r when r is an image (a camera gives it). The diagnostics are then those of the measured law
 (``diagnostics_measured``) with ``x`` the true, noise-free sensor reading; ``x_meas``,
 ``visible`` (and ``r_meas``) are added. In continuous mode the noise is off (white noise has no
 meaning inside an adaptive-step solve).

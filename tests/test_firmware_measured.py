@@ -3,7 +3,7 @@
 binding of the structs, and the backends' ``controller_measured``.
 
 Run on a copy of the committed 5.1 folder (m = 1, r = q, constant gains) and on
-``tests/fw_specs/planar4_two_points.yaml`` generated here (m = 2 feature points, a Cartesian r
+``tests/fw_specs/planar4_two_points.yaml`` generated here (m = 2 feature points, an image r
 with ``r_meas``, runtime gains, so ``step`` calls ``controller_measured_tunable``). Independent
 references: the model's own prediction passed as a measurement (the step must then equal the
 prediction step), the r-feedback-only law of Remark 6 written out here from the potential,

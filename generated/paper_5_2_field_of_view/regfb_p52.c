@@ -38,10 +38,9 @@ int32_t regfb_p52_controller_measured(
     const regfb_p52_real theta_hat[4],
     const regfb_p52_real x_meas[2],
     regfb_p52_real visible,
-    const regfb_p52_real r_meas[2],
     regfb_p52_real tau[2],
     regfb_p52_real theta_hat_dot[4]) {
-  return regfb_p52_core_controller_measured(q, qd, &t, theta_hat, x_meas, &visible, r_meas, tau, theta_hat_dot);
+  return regfb_p52_core_controller_measured(q, qd, &t, theta_hat, x_meas, &visible, tau, theta_hat_dot);
 }
 
 int32_t regfb_p52_diagnostics(

@@ -135,7 +135,6 @@ int32_t regfb_p52_controller_tunable(
 #define REGFB_P52_CONTROLLER_MEASURED_THETA_HAT_SIZE 4
 #define REGFB_P52_CONTROLLER_MEASURED_X_MEAS_SIZE 2
 #define REGFB_P52_CONTROLLER_MEASURED_VISIBLE_SIZE 1
-#define REGFB_P52_CONTROLLER_MEASURED_R_MEAS_SIZE 2
 #define REGFB_P52_CONTROLLER_MEASURED_TAU_SIZE 2
 #define REGFB_P52_CONTROLLER_MEASURED_THETA_HAT_DOT_SIZE 4
 
@@ -158,7 +157,6 @@ int32_t regfb_p52_controller_tunable(
  *                       [3] IO2
  *   x_meas[2]         measured x, points stacked (a hidden point's entries are not read, may be NaN) [V]
  *   visible           per feature point 1.0 visible, 0.0 hidden (no x-feedback, weight factor 0)
- *   r_meas[2]         measured r (no visibility flag: r-feedback must always exist) [m]
  * Outputs (written):
  *   tau[2]            joint torques tau [N m]
  *   theta_hat_dot[4]  adaptation law (55): d theta_hat / dt
@@ -173,7 +171,6 @@ int32_t regfb_p52_controller_measured(
     const regfb_p52_real theta_hat[4],
     const regfb_p52_real x_meas[2],
     regfb_p52_real visible,
-    const regfb_p52_real r_meas[2],
     regfb_p52_real tau[2],
     regfb_p52_real theta_hat_dot[4]);
 

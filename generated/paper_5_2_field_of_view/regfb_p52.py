@@ -186,7 +186,7 @@ GENERATOR_VERSION = "0.1.0"
 SIGNATURES = {
     "controller": ((("q", 2, 1), ("qd", 2, 1), ("t", 1, 1), ("theta_hat", 4, 1)), (("tau", 2, 1), ("theta_hat_dot", 4, 1))),
     "controller_tunable": ((("q", 2, 1), ("qd", 2, 1), ("t", 1, 1), ("theta_hat", 4, 1), ("gains", 9, 1)), (("tau", 2, 1), ("theta_hat_dot", 4, 1))),
-    "controller_measured": ((("q", 2, 1), ("qd", 2, 1), ("t", 1, 1), ("theta_hat", 4, 1), ("x_meas", 2, 1), ("visible", 1, 1), ("r_meas", 2, 1)), (("tau", 2, 1), ("theta_hat_dot", 4, 1))),
+    "controller_measured": ((("q", 2, 1), ("qd", 2, 1), ("t", 1, 1), ("theta_hat", 4, 1), ("x_meas", 2, 1), ("visible", 1, 1)), (("tau", 2, 1), ("theta_hat_dot", 4, 1))),
     "diagnostics": ((("q", 2, 1), ("qd", 2, 1), ("t", 1, 1), ("theta_hat", 4, 1), ("theta", 4, 1)), (("x", 2, 1), ("x_d", 2, 1), ("x_d_nominal", 2, 1), ("w", 1, 1), ("de_x", 2, 1), ("de_r", 2, 1), ("s", 2, 1), ("qd_r", 2, 1), ("V", 1, 1), ("Vdot", 1, 1), ("r_active", 1, 1), ("x_active", 1, 1), ("det_B", 1, 1))),
     "plant": ((("q", 2, 1), ("qd", 2, 1), ("tau", 2, 1), ("pi", 8, 1)), (("qdd", 2, 1),)),
 }
@@ -6344,7 +6344,7 @@ def _controller_tunable_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_
     return ([r0_0, r0_1], [r1_0, r1_1, r1_2, r1_3])
 
 
-def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
+def controller_measured(q, qd, t, theta_hat, x_meas, visible):
     """Control law (54) and adaptation law (55) on measured task variables (issue 3, Sec. 4): x_meas (and r_meas) replace the model's prediction from q, and a feature point that is not visible has zero x-feedback and zero weight factor (A.1), so its x_d = x_c (49) and its blocks of A and xd_f (51)-(52) vanish. J_x, J_r and the motion of x and r in qdd_r come from the model. With x_meas = x(q), visible = 1 (and r_meas = r(q)) this is the controller.
 
     Parameters
@@ -6365,8 +6365,6 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         measured x, points stacked (a hidden point's entries are not read, may be NaN) [V].
     visible : float
         per feature point 1.0 visible, 0.0 hidden (no x-feedback, weight factor 0).
-    r_meas : sequence of 2 float
-        measured r (no visibility flag: r-feedback must always exist) [m].
 
     Returns
     -------
@@ -6381,7 +6379,6 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
     a3_0, a3_1, a3_2, a3_3 = _map(_float, theta_hat)
     a4_0, a4_1 = _map(_float, x_meas)
     a5_0 = _float(visible)
-    a6_0, a6_1 = _map(_float, r_meas)
     try:
         w3 = _cos(a0_0)
         w3 = 0.3609 * w3
@@ -6693,10 +6690,15 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w160 = _cos(w159)
         w161 = 0.3609 * w160
         w148 = w148 + w161
-        w163 = a6_1 - 0.13
+        w161 = _sin(a0_0)
+        w161 = 0.3609 * w161
+        w162 = _sin(w159)
+        w162 = 0.3609 * w162
+        w161 = w161 + w162
+        w163 = w161 - 0.13
         w164 = w163 + w163
         w165 = w163 * w163
-        w161 = (1.0 if a6_1 <= 0.13 else 0.0)
+        w161 = (1.0 if w161 <= 0.13 else 0.0)
         w166 = (0.06 if w161 else 0.0)
         w161 = (0.0 if w161 else 1.0)
         w161 = (0.19 if w161 else 0.0)
@@ -6723,10 +6725,15 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w174 = _sin(w159)
         w175 = 0.3609 * w174
         w173 = w173 + w175
-        w177 = a6_0 - (-0.42)
+        w175 = _cos(a0_0)
+        w175 = 0.3609 * w175
+        w176 = _cos(w159)
+        w176 = 0.3609 * w176
+        w175 = w175 + w176
+        w177 = w175 - (-0.42)
         w178 = w177 + w177
         w179 = w177 * w177
-        w175 = (1.0 if a6_0 <= (-0.42) else 0.0)
+        w175 = (1.0 if w175 <= (-0.42) else 0.0)
         w180 = ((-0.48) if w175 else 0.0)
         w175 = (0.0 if w175 else 1.0)
         w175 = ((-0.36) if w175 else 0.0)
@@ -7883,11 +7890,11 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         w12 = -w12
         r1_3 = w12
     except _ARITH:
-        return _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3, a4_0, a4_1, a5_0, a6_0, a6_1)
+        return _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3, a4_0, a4_1, a5_0)
     return ([r0_0, r0_1], [r1_0, r1_1, r1_2, r1_3])
 
 
-def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3, a4_0, a4_1, a5_0, a6_0, a6_1):
+def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3_3, a4_0, a4_1, a5_0):
     """``controller_measured`` with C/IEEE results where the fast body raised."""
     w3 = _cos_ieee(a0_0)
     w3 = 0.3609 * w3
@@ -8199,10 +8206,15 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w160 = _cos_ieee(w159)
     w161 = 0.3609 * w160
     w148 = w148 + w161
-    w163 = a6_1 - 0.13
+    w161 = _sin_ieee(a0_0)
+    w161 = 0.3609 * w161
+    w162 = _sin_ieee(w159)
+    w162 = 0.3609 * w162
+    w161 = w161 + w162
+    w163 = w161 - 0.13
     w164 = w163 + w163
     w165 = w163 * w163
-    w161 = (1.0 if a6_1 <= 0.13 else 0.0)
+    w161 = (1.0 if w161 <= 0.13 else 0.0)
     w166 = (0.06 if w161 else 0.0)
     w161 = (0.0 if w161 else 1.0)
     w161 = (0.19 if w161 else 0.0)
@@ -8229,10 +8241,15 @@ def _controller_measured_ieee(a0_0, a0_1, a1_0, a1_1, a2_0, a3_0, a3_1, a3_2, a3
     w174 = _sin_ieee(w159)
     w175 = 0.3609 * w174
     w173 = w173 + w175
-    w177 = a6_0 - (-0.42)
+    w175 = _cos_ieee(a0_0)
+    w175 = 0.3609 * w175
+    w176 = _cos_ieee(w159)
+    w176 = 0.3609 * w176
+    w175 = w175 + w176
+    w177 = w175 - (-0.42)
     w178 = w177 + w177
     w179 = w177 * w177
-    w175 = (1.0 if a6_0 <= (-0.42) else 0.0)
+    w175 = (1.0 if w175 <= (-0.42) else 0.0)
     w180 = ((-0.48) if w175 else 0.0)
     w175 = (0.0 if w175 else 1.0)
     w175 = ((-0.36) if w175 else 0.0)

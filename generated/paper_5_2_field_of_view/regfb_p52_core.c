@@ -3292,7 +3292,6 @@ int32_t regfb_p52_core_controller_measured(
     const regfb_p52_real theta_hat[4],
     const regfb_p52_real x_meas[2],
     const regfb_p52_real visible[1],
-    const regfb_p52_real r_meas[2],
     regfb_p52_real tau[2],
     regfb_p52_real theta_hat_dot[4]) {
   regfb_p52_real w_[REGFB_P52_CORE_CONTROLLER_MEASURED_SZ_W];
@@ -3650,7 +3649,11 @@ int32_t regfb_p52_core_controller_measured(
   w_[160] = REGFB_P52_COS(w_[159]);
   w_[161] = w_[1] * w_[160];
   w_[148] = w_[148] + w_[161];
-  w_[161] = r_meas[1];
+  w_[161] = REGFB_P52_SIN(w_[2]);
+  w_[161] = w_[1] * w_[161];
+  w_[162] = REGFB_P52_SIN(w_[159]);
+  w_[162] = w_[1] * w_[162];
+  w_[161] = w_[161] + w_[162];
   w_[162] = REGFB_P52_REAL_C(0.13, 0.13f);
   w_[163] = w_[161] - w_[162];
   w_[164] = w_[163] + w_[163];
@@ -3685,7 +3688,11 @@ int32_t regfb_p52_core_controller_measured(
   w_[174] = REGFB_P52_SIN(w_[159]);
   w_[175] = w_[1] * w_[174];
   w_[173] = w_[173] + w_[175];
-  w_[175] = r_meas[0];
+  w_[175] = REGFB_P52_COS(w_[2]);
+  w_[175] = w_[1] * w_[175];
+  w_[176] = REGFB_P52_COS(w_[159]);
+  w_[176] = w_[1] * w_[176];
+  w_[175] = w_[175] + w_[176];
   w_[176] = REGFB_P52_REAL_C(-0.42, -0.42f);
   w_[177] = w_[175] - w_[176];
   w_[178] = w_[177] + w_[177];

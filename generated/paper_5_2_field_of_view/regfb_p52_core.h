@@ -110,7 +110,7 @@ int32_t regfb_p52_core_controller_tunable(
     regfb_p52_real tau[2],
     regfb_p52_real theta_hat_dot[4]);
 
-#define REGFB_P52_CORE_CONTROLLER_MEASURED_N_IN 7
+#define REGFB_P52_CORE_CONTROLLER_MEASURED_N_IN 6
 #define REGFB_P52_CORE_CONTROLLER_MEASURED_N_OUT 2
 #define REGFB_P52_CORE_CONTROLLER_MEASURED_SZ_W 259
 #define REGFB_P52_CORE_CONTROLLER_MEASURED_Q_SIZE 2
@@ -119,7 +119,6 @@ int32_t regfb_p52_core_controller_tunable(
 #define REGFB_P52_CORE_CONTROLLER_MEASURED_THETA_HAT_SIZE 4
 #define REGFB_P52_CORE_CONTROLLER_MEASURED_X_MEAS_SIZE 2
 #define REGFB_P52_CORE_CONTROLLER_MEASURED_VISIBLE_SIZE 1
-#define REGFB_P52_CORE_CONTROLLER_MEASURED_R_MEAS_SIZE 2
 #define REGFB_P52_CORE_CONTROLLER_MEASURED_TAU_SIZE 2
 #define REGFB_P52_CORE_CONTROLLER_MEASURED_THETA_HAT_DOT_SIZE 4
 /*
@@ -137,7 +136,6 @@ int32_t regfb_p52_core_controller_tunable(
  *   theta_hat[4]  (REGFB_P52_CORE_CONTROLLER_MEASURED_THETA_HAT_SIZE)
  *   x_meas[2]  (REGFB_P52_CORE_CONTROLLER_MEASURED_X_MEAS_SIZE)
  *   visible[1]  (REGFB_P52_CORE_CONTROLLER_MEASURED_VISIBLE_SIZE)
- *   r_meas[2]  (REGFB_P52_CORE_CONTROLLER_MEASURED_R_MEAS_SIZE)
  * Outputs (written):
  *   tau[2]  (REGFB_P52_CORE_CONTROLLER_MEASURED_TAU_SIZE)
  *   theta_hat_dot[4]  (REGFB_P52_CORE_CONTROLLER_MEASURED_THETA_HAT_DOT_SIZE)
@@ -150,7 +148,6 @@ int32_t regfb_p52_core_controller_measured(
     const regfb_p52_real theta_hat[4],
     const regfb_p52_real x_meas[2],
     const regfb_p52_real visible[1],
-    const regfb_p52_real r_meas[2],
     regfb_p52_real tau[2],
     regfb_p52_real theta_hat_dot[4]);
 

@@ -55,7 +55,7 @@ LIBRARY_ENV = "REGFB_P52_LIBRARY"
 SIGNATURES = {
     "controller": ("regfb_p52_controller", (("q", 2), ("qd", 2), ("t", 1), ("theta_hat", 4)), (("tau", 2), ("theta_hat_dot", 4))),
     "controller_tunable": ("regfb_p52_controller_tunable", (("q", 2), ("qd", 2), ("t", 1), ("theta_hat", 4), ("gains", 9)), (("tau", 2), ("theta_hat_dot", 4))),
-    "controller_measured": ("regfb_p52_controller_measured", (("q", 2), ("qd", 2), ("t", 1), ("theta_hat", 4), ("x_meas", 2), ("visible", 1), ("r_meas", 2)), (("tau", 2), ("theta_hat_dot", 4))),
+    "controller_measured": ("regfb_p52_controller_measured", (("q", 2), ("qd", 2), ("t", 1), ("theta_hat", 4), ("x_meas", 2), ("visible", 1)), (("tau", 2), ("theta_hat_dot", 4))),
     "diagnostics": ("regfb_p52_diagnostics", (("q", 2), ("qd", 2), ("t", 1), ("theta_hat", 4), ("theta", 4)), (("x", 2), ("x_d", 2), ("x_d_nominal", 2), ("w", 1), ("de_x", 2), ("de_r", 2), ("s", 2), ("qd_r", 2), ("V", 1), ("Vdot", 1), ("r_active", 1), ("x_active", 1), ("det_B", 1))),
     "plant": ("regfb_p52_plant", (("q", 2), ("qd", 2), ("tau", 2), ("pi", 8)), (("qdd", 2),)),
 }
@@ -94,7 +94,6 @@ class Inputs(_ct.Structure):
         ("measured", _ct.c_int32),
         ("visible", _ct.c_int32 * 1),
         ("x_meas", _D * 2),
-        ("r_meas", _D * 2),
     ]
 
 
@@ -271,7 +270,7 @@ class Library:
         _, step = self._firmware()
         return int(step(_ct.byref(state), _ct.byref(inputs), _ct.byref(outputs)))
 
-    def step(self, state, q, qd, x_meas=None, visible=None, r_meas=None):
+    def step(self, state, q, qd, x_meas=None, visible=None):
         """One ``regfb_p52_step``: advances ``state`` and returns ``(tau, theta_hat)``.
 
         Parameters
@@ -284,8 +283,6 @@ class Library:
             Measured x; ``None``: ``measured = 0``, the model's prediction from q.
         visible : int or sequence of int, optional
             Per feature point 1 (visible) or 0; default every point visible. Used with x_meas.
-        r_meas : sequence of float
-            Measured r; required with x_meas.
 
         Returns
         -------
@@ -299,9 +296,6 @@ class Library:
             inputs.measured = 1
             _fill(inputs.x_meas, x_meas, "step: x_meas")
             _fill(inputs.visible, [1] * 1 if visible is None else visible, "step: visible", int)
-            if r_meas is None:
-                raise ValueError("step: r_meas is required with x_meas")
-            _fill(inputs.r_meas, r_meas, "step: r_meas")
         outputs = Outputs()
         status = self.step_struct(state, inputs, outputs)
         if status:
@@ -398,7 +392,7 @@ class Library:
             raise RuntimeError(f"regfb_p52_controller_tunable returned status {status_}")
         return (tau_[:], theta_hat_dot_[:])
 
-    def controller_measured(self, q, qd, t, theta_hat, x_meas, visible, r_meas):
+    def controller_measured(self, q, qd, t, theta_hat, x_meas, visible):
         """Control law (54) and adaptation law (55) on measured task variables (issue 3, Sec. 4): x_meas (and r_meas) replace the model's prediction from q, and a feature point that is not visible has zero x-feedback and zero weight factor (A.1), so its x_d = x_c (49) and its blocks of A and xd_f (51)-(52) vanish. J_x, J_r and the motion of x and r in qdd_r come from the model. With x_meas = x(q), visible = 1 (and r_meas = r(q)) this is the controller.
 
         Parameters
@@ -419,8 +413,6 @@ class Library:
             measured x, points stacked (a hidden point's entries are not read, may be NaN) [V].
         visible : float
             per feature point 1.0 visible, 0.0 hidden (no x-feedback, weight factor 0).
-        r_meas : sequence of 2 float
-            measured r (no visibility flag: r-feedback must always exist) [m].
 
         Returns
         -------
@@ -438,7 +430,6 @@ class Library:
             _array(theta_hat, _A4, "controller_measured: theta_hat"),
             _array(x_meas, _A2, "controller_measured: x_meas"),
             visible,
-            _array(r_meas, _A2, "controller_measured: r_meas"),
             tau_,
             theta_hat_dot_,
         )
@@ -658,7 +649,7 @@ def controller_tunable(q, qd, t, theta_hat, gains):
     return _library().controller_tunable(q, qd, t, theta_hat, gains)
 
 
-def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
+def controller_measured(q, qd, t, theta_hat, x_meas, visible):
     """Control law (54) and adaptation law (55) on measured task variables (issue 3, Sec. 4): x_meas (and r_meas) replace the model's prediction from q, and a feature point that is not visible has zero x-feedback and zero weight factor (A.1), so its x_d = x_c (49) and its blocks of A and xd_f (51)-(52) vanish. J_x, J_r and the motion of x and r in qdd_r come from the model. With x_meas = x(q), visible = 1 (and r_meas = r(q)) this is the controller.
 
     Parameters
@@ -679,8 +670,6 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
         measured x, points stacked (a hidden point's entries are not read, may be NaN) [V].
     visible : float
         per feature point 1.0 visible, 0.0 hidden (no x-feedback, weight factor 0).
-    r_meas : sequence of 2 float
-        measured r (no visibility flag: r-feedback must always exist) [m].
 
     Returns
     -------
@@ -689,7 +678,7 @@ def controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas):
     theta_hat_dot : list of 4 float
         adaptation law (55): d theta_hat / dt.
     """
-    return _library().controller_measured(q, qd, t, theta_hat, x_meas, visible, r_meas)
+    return _library().controller_measured(q, qd, t, theta_hat, x_meas, visible)
 
 
 def diagnostics(q, qd, t, theta_hat, theta):

@@ -47,7 +47,7 @@ int32_t regfb_p52_step(regfb_p52_state *state, const regfb_p52_inputs *in,
             }
             visible[i] = in->visible[i] == 1 ? REGFB_P52_REAL_C(1.0, 1.0f) : REGFB_P52_REAL_C(0.0, 0.0f);
         }
-        rc = regfb_p52_controller_measured(in->q, in->qd, t, state->theta_hat, in->x_meas, visible[0], in->r_meas, out->tau, theta_hat_dot);
+        rc = regfb_p52_controller_measured(in->q, in->qd, t, state->theta_hat, in->x_meas, visible[0], out->tau, theta_hat_dot);
     } else {
         rc = regfb_p52_controller(in->q, in->qd, t, state->theta_hat, out->tau, theta_hat_dot);
     }

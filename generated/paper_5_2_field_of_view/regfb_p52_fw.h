@@ -28,8 +28,7 @@
  *
  * Measured task variables (issue 3, Sec. 4): by default (in.measured = 0) the controller uses
  * the task variables the model predicts from q. Where a sensor measures x (a camera: x_meas
- * [V], REGFB_P52_N_X = REGFB_P52_N_FEATURES x 2 entries; and r_meas, which
- * the law then needs as well), set in.measured = 1 and fill in.x_meas and, per feature point,
+ * [V], REGFB_P52_N_X = REGFB_P52_N_FEATURES x 2 entries), set in.measured = 1 and fill in.x_meas and, per feature point,
  * in.visible: 1 if the sensor sees the point this period, 0 if it does not (outside the field
  * of view, occluded, not detected). For a point that is not visible the controller has no
  * x-feedback and its weight factor is zero (so its x_d = x_c, Eq. 49, and its blocks of A and
@@ -90,15 +89,15 @@ typedef struct {
 
 /* Measurements of one step. Zero-initialise it (regfb_p52_inputs in = {0};) or use designated
  * initializers, then set the members: measured = 0 is the model's prediction from q.
- *   double build: q @0, qd @16, measured @32, visible @36, x_meas @40, r_meas @56; sizeof 72
- *   float build: q @0, qd @8, measured @16, visible @20, x_meas @24, r_meas @32; sizeof 40
+ *   double build: q @0, qd @16, measured @32, visible @36, x_meas @40; sizeof 56
+ *   float build: q @0, qd @8, measured @16, visible @20, x_meas @24; sizeof 32
  */
 typedef struct {
     regfb_p52_real q[REGFB_P52_N_JOINTS];  /* joint angles [rad] */
     regfb_p52_real qd[REGFB_P52_N_JOINTS]; /* joint velocities [rad/s] */
     /* 0 (the default of a zero-initialised struct): the controller uses the model's
-     *   prediction x(q), r(q) from q and reads none of the fields below;
-     * 1: it uses x_meas and visible and r_meas (regfb_p52_controller_measured);
+     *   prediction x(q) from q and reads none of the fields below;
+     * 1: it uses x_meas and visible (regfb_p52_controller_measured);
      * any other value: step returns -2 and changes nothing. */
     int32_t measured;
     /* per feature point, read when measured = 1: 1 visible, 0 not visible (its
@@ -107,9 +106,6 @@ typedef struct {
     int32_t visible[REGFB_P52_N_FEATURES];
     /* measured x [V] (one feature point), read when measured = 1 */
     regfb_p52_real x_meas[REGFB_P52_N_X];
-    /* measured r [m], read when measured = 1 (r has no visibility flag:
-     *   the reaching feedback must always exist) */
-    regfb_p52_real r_meas[REGFB_P52_N_R];
 } regfb_p52_inputs;
 
 /* Results of one step.

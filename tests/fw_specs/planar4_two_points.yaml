@@ -1,6 +1,6 @@
 # Test spec of the firmware interface for measured task variables (tests/test_firmware_measured.py):
 # a 4-link planar arm with two feature points in x (the tips of links 2 and 4, m = 2, nx = 4) and a
-# Cartesian reaching variable r (the tip), so that the firmware inputs carry visible[2] and r_meas,
+# reaching variable r = the image of the tip (a camera of unit scale), so that the firmware inputs carry visible[2] and r_meas,
 # with runtime gains (the step calls controller_measured_tunable). Not a tuned controller: the
 # regions and gains only have to satisfy the loader's conditions. J_x is square (4 x 4) here, so
 # the float build fails the golden vectors near its singular configurations (inf in float where
@@ -15,7 +15,8 @@ robot:
     - {length: 0.25, mass: 0.6, com: [0.12, 0.0], inertia: 0.004}
     - {length: 0.25, mass: 0.4, com: [0.12, 0.0], inertia: 0.002}
 task:
-  r: {kind: cartesian}
+  # r: the tip seen by a camera of unit scale (image = p, so the regions keep their metres): r_meas
+  r: {kind: image, camera: {model: affine, scale: [1, 1], units: m}}
   x:
     kind: cartesian
     points: [{link: 2}, {link: 4}]

@@ -224,3 +224,7 @@ yaml_unclosed_bracket.yaml:
   key: null
   line: 76
   message: invalid YAML
+sensor_r_cartesian.yaml:
+  key: simulation.sensors.r
+  line: 153
+  message: "a sensor model needs task.r.kind 'image'"

@@ -98,7 +98,7 @@ int main(void)
          * prediction; camera_read() stands for the application's driver:
          *
          *   if (camera_read(in.x_meas, in.visible) == 0) {   x_meas [V], visible[i] = 1 or 0
-         *       in.measured = 1;   (and in.r_meas from the sensor of r)
+         *       in.measured = 1;
          *   } else {
          *       in.measured = 0;                             no frame: the model's prediction
          *   }

@@ -181,7 +181,6 @@ static int32_t regfb_p52_check_controller_measured(void)
         regfb_p52_real in_theta_hat[4];
         regfb_p52_real in_x_meas[2];
         regfb_p52_real in_visible[1];
-        regfb_p52_real in_r_meas[2];
         regfb_p52_real out_tau[2];
         regfb_p52_real out_theta_hat_dot[4];
 #ifdef REGFB_P52_SINGLE_PRECISION
@@ -207,10 +206,7 @@ static int32_t regfb_p52_check_controller_measured(void)
         for (i = 0; i < 1; ++i) {
             in_visible[i] = (regfb_p52_real)regfb_p52_vec_controller_measured_in_visible[k][i];
         }
-        for (i = 0; i < 2; ++i) {
-            in_r_meas[i] = (regfb_p52_real)regfb_p52_vec_controller_measured_in_r_meas[k][i];
-        }
-        (void)regfb_p52_controller_measured(in_q, in_qd, in_t[0], in_theta_hat, in_x_meas, in_visible[0], in_r_meas, out_tau, out_theta_hat_dot);
+        (void)regfb_p52_controller_measured(in_q, in_qd, in_t[0], in_theta_hat, in_x_meas, in_visible[0], out_tau, out_theta_hat_dot);
         for (i = 0; i < 2; ++i) {
             regfb_p52_test_track(&worst_tau, (double)out_tau[i], regfb_p52_vec_controller_measured_out_tau[k][i], regfb_p52_vec_controller_measured_scale_tau);
         }
@@ -386,7 +382,7 @@ static int32_t regfb_p52_check_plant(void)
 }
 
 /* init + 200 steps of regfb_p52_step against the expected torques and theta_hat; the steps
- * alternate between the model's prediction (measured = 0) and measured x, r with noise,
+ * alternate between the model's prediction (measured = 0) and measured x with noise,
  * some with feature points not visible (see regfb_codegen.vectors.step_sequence) */
 static int32_t regfb_p52_check_step(void)
 {
@@ -418,9 +414,6 @@ static int32_t regfb_p52_check_step(void)
         }
         for (i = 0; i < REGFB_P52_N_X; ++i) {
             in.x_meas[i] = (regfb_p52_real)regfb_p52_vec_step_x_meas[k][i];
-        }
-        for (i = 0; i < REGFB_P52_N_R; ++i) {
-            in.r_meas[i] = (regfb_p52_real)regfb_p52_vec_step_r_meas[k][i];
         }
         measured += in.measured;
         if (regfb_p52_step(&state, &in, &out) != 0) {

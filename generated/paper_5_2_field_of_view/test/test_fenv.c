@@ -5,7 +5,10 @@
  */
 /* Floating-point safety (host, glibc): with FE_INVALID | FE_DIVBYZERO | FE_OVERFLOW trapping,
  * run the golden vectors, 100000 random states across the workspace and the exact
- * singular configurations through regfb_p52_step and regfb_p52_controller. A trap
+ * singular configurations through regfb_p52_step and regfb_p52_controller, and each
+ * state also through regfb_p52_step with a measurement: x_meas = x(q) (from
+ * regfb_p52_diagnostics) plus noise with every feature point visible, and x_meas = NaN with
+ * no point visible (the entries of an invisible point must not be read). A trap
  * (SIGFPE) ends the program with status 2; success is status 0. */
 #define _GNU_SOURCE
 #include <fenv.h>
@@ -59,6 +62,39 @@ static int32_t run_state(const double *q, const double *qd, double t, const doub
     }
     if (regfb_p52_controller(in.q, in.qd, (regfb_p52_real)t, theta_hat, tau, theta_hat_dot) != 0) {
         return 1;
+    }
+    {
+        /* the same state measured: x(q) from the diagnostics plus noise, all points visible;
+         * then no point visible and x_meas NaN */
+        regfb_p52_real x[REGFB_P52_N_X], x_d[REGFB_P52_N_X], x_dn[REGFB_P52_N_X], w[REGFB_P52_N_FEATURES];
+        regfb_p52_real de_x[REGFB_P52_N_X], de_r[REGFB_P52_N_R], s[REGFB_P52_N_JOINTS], qd_r[REGFB_P52_N_JOINTS];
+        regfb_p52_real V[1], Vdot[1], r_active[1], x_active[1], det_B[1];
+        (void)regfb_p52_diagnostics(in.q, in.qd, (regfb_p52_real)t, theta_hat, theta_hat, x, x_d, x_dn, w,
+                                       de_x, de_r, s, qd_r, V, Vdot, r_active, x_active, det_B);
+        in.measured = 1;
+        for (i = 0; i < REGFB_P52_N_X; ++i) {
+            in.x_meas[i] = x[i] + (regfb_p52_real)uniform(-1e-4, 1e-4);
+        }
+        for (i = 0; i < REGFB_P52_N_FEATURES; ++i) {
+            in.visible[i] = 1;
+        }
+        if (regfb_p52_init(&state, &params) != 0 || regfb_p52_step(&state, &in, &out) != 0) {
+            return 1;
+        }
+        for (i = 0; i < REGFB_P52_N_X; ++i) {
+            in.x_meas[i] = (regfb_p52_real)NAN;
+        }
+        for (i = 0; i < REGFB_P52_N_FEATURES; ++i) {
+            in.visible[i] = 0;
+        }
+        if (regfb_p52_init(&state, &params) != 0 || regfb_p52_step(&state, &in, &out) != 0) {
+            return 1;
+        }
+        for (i = 0; i < REGFB_P52_N_JOINTS; ++i) {
+            if (out.tau[i] - out.tau[i] != REGFB_P52_REAL_C(0.0, 0.0f)) {
+                return 1; /* not finite: the NaN of an invisible point was read */
+            }
+        }
     }
     return 0;
 }
