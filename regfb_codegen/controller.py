@@ -284,21 +284,18 @@ def build(spec: Spec, *, dh_formulation: str | None = None) -> Model:
         s_ = qd - qd_r_
         if spatial:
             Y_th, Yt_s = newton_euler_products(qd_r_, qdd_r_, s_)
-        else:
-            Y_ = f_reg(q, qd, qd_r_, qdd_r_)
-        v_ = ax_ * ca.mtimes(Jx_q.T, dex_v) + ar_ * ca.mtimes(Jr_q.T, der_v)
-        if spatial:
-            tau_ = -ca.mtimes(B.T, kp_ * v_) - ca.mtimes(Ks_, s_) + Y_th  # (54)
             th_dot_ = -ca.mtimes(Ld_, Yt_s)  # (55)
         else:
-            tau_ = -ca.mtimes(B.T, kp_ * v_) - ca.mtimes(Ks_, s_) + ca.mtimes(Y_, th_hat)  # (54)
+            Y_ = f_reg(q, qd, qd_r_, qdd_r_)
+            Y_th = ca.mtimes(Y_, th_hat)
             th_dot_ = -ca.mtimes([Ld_, Y_.T, s_])  # (55)
+        v_ = ax_ * ca.mtimes(Jx_q.T, dex_v) + ar_ * ca.mtimes(Jr_q.T, der_v)
+        tau_ = -ca.mtimes(B.T, kp_ * v_) - ca.mtimes(Ks_, s_) + Y_th  # (54)
         return qd_r_, qdd_r_, s_, v_, tau_, th_dot_
 
     # substitutions: the model's prediction (x = x(q), r = r(q), every point visible), and the
-    # measured form (r = r(q) unless r comes from a sensor)
-    # r comes from a sensor only when it is an image (a camera gives it, e.g. the wide-angle
-    # camera of Eq. 17); a joint or Cartesian r is computed from the encoders, r = r(q)
+    # measured form, where r comes from a sensor only when it is an image (a camera gives it,
+    # e.g. the wide-angle camera of Eq. 17); a joint or Cartesian r is r(q) from the encoders
     r_measured = spec.r.kind == "image"
     pred_in, pred_out = [xs, rs, vis], [x_q, r_q, ca.SX(ca.DM.ones(m))]
     meas_in = [q, qd, t, th_hat, xs, vis] + ([rs] if r_measured else [])

@@ -132,7 +132,7 @@ import numpy as np
 
 from .model import Model
 from .potentials import external_potential, internal_potential
-from .regions import reaching_components, superellipse, task_function
+from .regions import reaching_components, superellipse, task_function, unit_superellipse_points
 from .spec import JointRegion
 
 __all__ = ["Finding", "LintReport", "lint", "SEVERITIES", "CONDITIONS"]
@@ -497,13 +497,6 @@ def _default_q_range(model: Model) -> list[tuple[float, float]]:
             c = 0.0
         out.append((c - math.pi, c + math.pi))
     return out
-
-
-def _superellipse_dirs(rng: np.random.Generator, count: int, dim: int, order: int) -> np.ndarray:
-    """Points u with sum(u_k^order) = 1 (the unit superellipse), spread by random directions."""
-    d = rng.standard_normal((count, dim))
-    nrm = np.sum(np.abs(d) ** order, axis=1) ** (1.0 / order)
-    return d / nrm[:, None]
 
 
 def _safe_div(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -962,7 +955,7 @@ class _Lint:
         first ``boundary`` points at s = s_hi); the other blocks at their external centres."""
         blk = self.geo.blocks[feature]
         dim = blk.stop - blk.start
-        u = _superellipse_dirs(self.rng, count, dim, order)
+        u = unit_superellipse_points(self.rng, count, dim, order)
         s = s_lo + (s_hi - s_lo) * self.rng.random(count)
         s[:boundary] = s_hi
         X = np.zeros((count, self.nx))
@@ -1229,7 +1222,7 @@ class _Lint:
             dim = blk.stop - blk.start
             lo, hi = np.array(task.lower), np.array(task.upper)
             U = lo + (hi - lo) * rng.random((per, dim))
-            dirs = _superellipse_dirs(rng, per, dim, e.order)
+            dirs = unit_superellipse_points(rng, per, dim, e.order)
             sh = 1.0 + 10.0 ** rng.uniform(-9, -1, per)  # a shell just outside f_E = 0
             B = np.array(e.center) + sh[:, None] * np.array(e.semi_axes) * dirs
             X = np.zeros((2 * per, self.nx))

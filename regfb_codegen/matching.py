@@ -93,6 +93,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .regions import superellipse_value
 from .spec import (
     BoxRegion,
     Camera,
@@ -370,10 +371,6 @@ def _source_geometry(reg: DesiredExternal | DesiredInternal, level: str
     return c, a, reg.order
 
 
-def _f_superellipse(X: np.ndarray, c: np.ndarray, a: np.ndarray, n: int) -> np.ndarray:
-    return np.sum(((X - c) / a) ** n, axis=1) - 1.0
-
-
 # ----------------------------------------------------------------------------- fitting
 def _nelder_mead(fun: Callable[[np.ndarray], float], z0: np.ndarray, step: float,
                  iters: int) -> np.ndarray:
@@ -532,7 +529,7 @@ def resolve_match(req: MatchRequest, robot: Robot, r_tv: TaskVariable, x_tv: Tas
         order = req.order or order_x
 
         def f_src(X: np.ndarray) -> np.ndarray:
-            return _f_superellipse(X, c, a, order_x)
+            return superellipse_value(X, c, a, order_x)
 
         U = (box_boundary(d, 17 if d == 2 else 9) if shape == "box"
              else superellipse_boundary(np.zeros(d), np.ones(d), order, count // 8))

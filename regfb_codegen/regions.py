@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
 
 from .expr import parse_expression
 from .spec import (
@@ -28,6 +29,8 @@ __all__ = [
     "RegionComponent",
     "reaching_components",
     "superellipse",
+    "superellipse_value",
+    "unit_superellipse_points",
     "task_function",
     "task_boundary",
     "weight_external",
@@ -94,6 +97,23 @@ def superellipse(
     kappa_E), (37) (scale kappa_I) and the weight regions of Appendix A."""
     terms = [((x[k] - center[k]) / (scale * semi_axes[k])) ** order for k in range(x.shape[0])]
     return ca.sum1(ca.vertcat(*terms)) - 1
+
+
+def superellipse_value(X: np.ndarray, center: Sequence[float], semi_axes: Sequence[float],
+                       order: int) -> np.ndarray:
+    """Numeric :func:`superellipse` at the rows of ``X`` (shape ``(N, dim)`` or ``(dim,)``):
+    ``sum_k ((x_k - c_k) / a_k)^n - 1``."""
+    X = np.asarray(X, dtype=float)
+    return np.sum(((X - np.asarray(center, dtype=float)) / np.asarray(semi_axes, dtype=float))
+                  ** order, axis=-1) - 1.0
+
+
+def unit_superellipse_points(rng: np.random.Generator, count: int, dim: int,
+                             order: int) -> np.ndarray:
+    """``count`` points u with ``sum_k u_k^order = 1`` (the unit superellipse), spread by random
+    Gaussian directions; shape ``(count, dim)``."""
+    d = rng.standard_normal((count, dim))
+    return d / (np.sum(np.abs(d) ** order, axis=1) ** (1.0 / order))[:, None]
 
 
 def task_boundary(x: ca.SX, x_d: ca.SX, task: TaskRegion) -> ca.SX:

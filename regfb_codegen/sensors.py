@@ -17,6 +17,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .regions import superellipse_value
 from .spec import Sensor, SensorRegion, TaskVariable
 from .taskspace import block_dimensions, task_map
 
@@ -27,13 +28,6 @@ def _true_variable(tv: TaskVariable, sensor: Sensor | None) -> TaskVariable:
     if sensor is None or sensor.camera is None:
         return tv
     return TaskVariable(kind=tv.kind, points=tv.points, camera=sensor.camera)
-
-
-@dataclass(frozen=True)
-class _Region:
-    center: tuple[float, ...]
-    semi_axes: tuple[float, ...]
-    order: int
 
 
 @dataclass
@@ -48,8 +42,8 @@ class SensorModel:
     true_x: ca.Function
     true_r: ca.Function
     blocks: tuple[slice, ...]
-    fov: tuple[_Region | None, ...]
-    occlusions: tuple[tuple[_Region, ...], ...]
+    fov: tuple[SensorRegion | None, ...]
+    occlusions: tuple[tuple[SensorRegion, ...], ...]
     visibility: bool
     noise_x: float
     noise_r: float
@@ -65,10 +59,10 @@ class SensorModel:
         for i, b in enumerate(self.blocks):
             xi = x_true[b]
             reg = self.fov[i]
-            if reg is not None and _superellipse(xi, reg) > 0:
+            if reg is not None and _f(xi, reg) > 0:
                 out[i] = 0.0
                 continue
-            if any(_superellipse(xi, o) < 0 for o in self.occlusions[i]):
+            if any(_f(xi, o) < 0 for o in self.occlusions[i]):
                 out[i] = 0.0
         return out
 
@@ -95,13 +89,8 @@ class SensorModel:
         return x, vis, r_meas
 
 
-def _superellipse(x: np.ndarray, reg: _Region) -> float:
-    return float(np.sum(((x - np.asarray(reg.center)) / np.asarray(reg.semi_axes)) ** reg.order)
-                 - 1.0)
-
-
-def _region(r: SensorRegion) -> _Region:
-    return _Region(tuple(r.center), tuple(r.semi_axes), int(r.order))
+def _f(x: np.ndarray, reg: SensorRegion) -> float:
+    return float(superellipse_value(x, reg.center, reg.semi_axes, reg.order))
 
 
 def sensor_model(model: Any) -> SensorModel | None:
@@ -121,14 +110,14 @@ def sensor_model(model: Any) -> SensorModel | None:
     blocks = tuple(slice(int(offs[i]), int(offs[i + 1])) for i in range(len(dims)))
     feats = spec.features
     if sx is not None and sx.field_of_view is not None:
-        fov = tuple(_region(sx.field_of_view) for _ in feats)
+        fov = tuple(sx.field_of_view for _ in feats)
     else:
-        fov = tuple(_Region(ft.external.center, ft.external.semi_axes, ft.external.order)
+        fov = tuple(SensorRegion(ft.external.center, ft.external.semi_axes, ft.external.order)
                     for ft in feats)
     if sx is not None and sx.occlusions is not None:
-        occl = tuple(tuple(_region(o) for o in sx.occlusions) for _ in feats)
+        occl = tuple(sx.occlusions for _ in feats)
     else:
-        occl = tuple(tuple(_Region(r.center, r.semi_axes, r.order) for r in ft.internal)
+        occl = tuple(tuple(SensorRegion(r.center, r.semi_axes, r.order) for r in ft.internal)
                      for ft in feats)
     return SensorModel(
         true_x=ca.Function("sensor_x", [q], [xt], ["q"], ["x"]),

@@ -858,14 +858,19 @@ def _diagnostics(model, tt, Q, QD, TH, meas=None, sensor=None) -> dict[str, np.n
     measurements)."""
     if meas is not None and sensor is not None:
         return _diagnostics_measured(model, tt, Q, QD, TH, meas, sensor)
-    D = model.functions["diagnostics"]
-    N = tt.size
+    theta = np.asarray(model.theta_true, dtype=float)
+    return _mapped_outputs(model.functions["diagnostics"], tt.size,
+                           lambda: [Q.T, QD.T, tt.reshape(1, -1), TH.T, theta])
+
+
+def _mapped_outputs(D: ca.Function, N: int, args: Callable[[], list]) -> dict[str, np.ndarray]:
+    """The outputs of ``D`` over N samples, by name, time-major (``(N,)`` for a scalar, else
+    ``(N, k)``); ``args()`` gives the column-stacked inputs (called only when N > 0)."""
     names = D.name_out()
     if N == 0:
         return {k: np.zeros((0,) if D.nnz_out(i) == 1 else (0, D.nnz_out(i)))
                 for i, k in enumerate(names)}
-    theta = np.asarray(model.theta_true, dtype=float)
-    out = D.map(N)(Q.T, QD.T, tt.reshape(1, -1), TH.T, theta)
+    out = D.map(N)(*args())
     if not isinstance(out, (list, tuple)):
         out = [out]
     res = {}
@@ -879,11 +884,9 @@ def _diagnostics_measured(model, tt, Q, QD, TH, meas, sensor) -> dict[str, np.nd
     D = model.functions["diagnostics_measured"]
     N = tt.size
     theta = np.asarray(model.theta_true, dtype=float)
-    names = D.name_out()
     n_x = D.size1_in("x_meas")
     if N == 0:
-        res = {k: np.zeros((0,) if D.nnz_out(i) == 1 else (0, D.nnz_out(i)))
-               for i, k in enumerate(names)}
+        res = _mapped_outputs(D, 0, list)
         res.update(x_meas=np.zeros((0, n_x)), visible=np.zeros((0, D.size1_in("visible"))))
         return res
     x_true = np.array(sensor.true_x.map(N)(Q.T)).T.reshape(N, n_x)
@@ -896,11 +899,7 @@ def _diagnostics_measured(model, tt, Q, QD, TH, meas, sensor) -> dict[str, np.nd
     args = [Q.T, QD.T, tt.reshape(1, -1), TH.T, theta, x_diag.T, meas["visible"].T]
     if "r_meas" in D.name_in():
         args.append(meas["r_meas"].T)
-    out = D.map(N)(*args)
-    res = {}
-    for k, v in zip(names, out, strict=True):
-        a = np.asarray(v, dtype=float).T
-        res[k] = a[:, 0].copy() if a.shape[1] == 1 else a.copy()
+    res = _mapped_outputs(D, N, lambda: args)
     res.pop("x")
     res["x_meas"] = meas["x_meas"].copy()
     res["x"] = x_true

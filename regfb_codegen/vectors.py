@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .model import Model
+from .regions import unit_superellipse_points
 from .spec import JointRegion
 from .testing import sample_inputs, singular_configurations
 
@@ -115,11 +116,6 @@ def _ik(model: Model, rows: slice, target: np.ndarray, rng: np.random.Generator,
     return None
 
 
-def _unit_superellipse(dim: int, order: int, rng: np.random.Generator) -> np.ndarray:
-    d = rng.standard_normal(dim)
-    return d / (np.sum(np.abs(d) ** order) ** (1.0 / order))
-
-
 def region_configurations(model: Model, per_level: int = 3, seed: int = 3) -> np.ndarray:
     """Configurations that put each feature point inside and on the bands of its x-regions,
     found by inverse kinematics (any robot and task variable): inside the reference region, on
@@ -141,7 +137,7 @@ def region_configurations(model: Model, per_level: int = 3, seed: int = 3) -> np
                        (reg.center, d, reg.weight.kappa), (reg.center, d, 1.0)]
         for center, axes, rho in levels:
             for _ in range(per_level):
-                u = _unit_superellipse(len(center), e.order, rng)
+                u = unit_superellipse_points(rng, 1, len(center), e.order)[0]
                 target = np.asarray(center) + rho * axes * u
                 q = _ik(model, rows, target, rng)
                 if q is not None:

@@ -124,7 +124,8 @@ def test_visibility_metrics(run):
     assert m["time_invisible"] == pytest.approx(np.count_nonzero(~vis) / 1000.0)
     assert m["time_hidden_after_first_visible"] == pytest.approx(
         np.count_nonzero(~vis[k:]) / 1000.0, abs=1e-12)
-    win = slice(max(0, k - 51), k + 51)
-    jumps = np.max(np.abs(np.diff(run.tau[win], axis=0)), axis=1)
-    assert m["torque_max_jump_at_visibility_switch"] >= jumps.max() - 1e-15 or \
-        m["visibility_switches"] > 1
+    # the largest per-sample torque change within 50 samples of any switch, from the torques
+    dtau = np.max(np.abs(np.diff(run.tau, axis=0)), axis=1)
+    near = [j for j in range(dtau.size)
+            if any(abs(j - sw) <= 50 for sw in np.flatnonzero(vis[1:] != vis[:-1]))]
+    assert m["torque_max_jump_at_visibility_switch"] == dtau[near].max()
