@@ -9,12 +9,17 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from .controller import build
-from .errors import CheckFailed, ExpressionError, GenerationError, RegfbError, SpecError
-from .model import Model
-from .spec import Spec, load_spec
-
-__version__ = "0.1.0"
+from regfb_codegen._version import __version__
+from regfb_codegen.errors import (
+    CheckFailed,
+    ExpressionError,
+    GenerationError,
+    RegfbError,
+    SpecError,
+)
+from regfb_codegen.load import load_spec
+from regfb_codegen.model import Model, build
+from regfb_codegen.spec import Spec
 
 __all__ = [
     "__version__",
@@ -40,26 +45,26 @@ def generate(model: Model, out_dir: str | Path | None = None, *, force: bool = F
     """Render the generated C and Python of ``model`` into ``out_dir`` (atomically).
 
     Default ``out_dir``: ``generated/<spec name>``. A folder that exists must be empty or one
-    regfb generated (``force``: see :func:`regfb_codegen.codegen.write_files`); files regfb did
+    regfb generated (``force``: see :func:`regfb_codegen.emit.codegen.write_files`); files regfb did
     not write are never replaced or removed (docs/output.md).
     """
     from pathlib import Path
 
-    from . import codegen
+    from regfb_codegen.emit import codegen
 
     return codegen.generate(model, Path(out_dir) if out_dir else Path("generated") / model.name,
                             force=force)
 
 
 def simulate(model: Model, **kwargs: Any) -> Any:
-    """Closed-loop simulation; see :func:`regfb_codegen.simulation.simulate`."""
-    from .simulation import simulate as _simulate
+    """Closed-loop simulation; see :func:`regfb_codegen.run.simulation.simulate`."""
+    from regfb_codegen.run.simulation import simulate as _simulate
 
     return _simulate(model, **kwargs)
 
 
 def load_backend(model: Model, kind: str, generated_dir: Any = None) -> Any:
-    """A controller backend (``symbolic``, ``python`` or ``c``); see :mod:`regfb_codegen.backends`."""
-    from .backends import load_backend as _load
+    """A controller backend (``symbolic``, ``python`` or ``c``); see :mod:`regfb_codegen.run.backends`."""
+    from regfb_codegen.run.backends import load_backend as _load
 
     return _load(model, kind, generated_dir)

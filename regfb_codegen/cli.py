@@ -14,7 +14,7 @@ Exit statuses (see :mod:`regfb_codegen.errors`):
 
 Every failure prints exactly one line on stderr and never a traceback; with the environment
 variable ``REGFB_DEBUG=1`` the traceback of the error is printed as well (before that line).
-The caps on what a spec and the arguments may ask for are in :mod:`regfb_codegen.limits`.
+The caps on what a spec and the arguments may ask for are in :mod:`regfb_codegen.core.limits`.
 """
 
 from __future__ import annotations
@@ -30,17 +30,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from . import __version__
-from .errors import (
-    EXIT_CHECK,
-    EXIT_INPUT,
-    EXIT_INTERNAL,
-    EXIT_INTERRUPTED,
-    EXIT_OK,
-    RegfbError,
-    SpecError,
-)
-from .limits import (
+from regfb_codegen._version import __version__
+from regfb_codegen.core.limits import (
     LIMITS_DOC,
     MAX_ABS_NUMBER,
     MAX_LINT_SAMPLES,
@@ -48,6 +39,15 @@ from .limits import (
     MAX_STEPS,
     MAX_VERIFY_SAMPLES,
     MIN_RATE_HZ,
+)
+from regfb_codegen.errors import (
+    EXIT_CHECK,
+    EXIT_INPUT,
+    EXIT_INTERNAL,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    RegfbError,
+    SpecError,
 )
 
 __all__ = ["main", "DEBUG_ENV"]
@@ -134,8 +134,8 @@ def _build(spec: Any, real: str | None = None) -> Any:
     """The model of a loaded spec, its generated functions checked against the operation cap."""
     import dataclasses
 
-    from .controller import build
-    from .limits import check_model_size
+    from regfb_codegen.core.limits import check_model_size
+    from regfb_codegen.model.build import build
 
     if real is not None:
         spec = dataclasses.replace(spec, codegen=dataclasses.replace(spec.codegen, real=real))
@@ -145,7 +145,7 @@ def _build(spec: Any, real: str | None = None) -> Any:
 
 
 def _load(path: str, real: str | None = None) -> Any:
-    from .spec import load_spec
+    from regfb_codegen.load import load_spec
 
     return _build(load_spec(path), real)
 
@@ -173,8 +173,8 @@ def _check_rate(name: str, rate: float) -> None:
 def _cmd_generate(args: argparse.Namespace) -> int:
     import warnings
 
-    from . import codegen
-    from .errors import OutputRefused, OutputWarning
+    from regfb_codegen.emit import codegen
+    from regfb_codegen.errors import OutputRefused, OutputWarning
 
     if args.check and args.force:
         raise SpecError("--force writes; it cannot be combined with --check")
@@ -235,7 +235,7 @@ def _checks(model: Any, metrics: dict[str, Any]) -> list[str]:
 
 def _parse_q0(text: str, n: int) -> list[float]:
     """The joint angles of ``--q0``: n comma-separated numbers or constant expressions."""
-    from .expr import constant_value
+    from regfb_codegen.core.expr import constant_value
 
     parts = [p.strip() for p in text.split(",")]
     if len(parts) != n:
@@ -279,9 +279,9 @@ def _run_failures(metrics: dict[str, Any]) -> list[str]:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from .plotting import plot_result
-    from .simulation import simulate
-    from .spec import load_spec
+    from regfb_codegen.load import load_spec
+    from regfb_codegen.run.simulation import simulate
+    from regfb_codegen.tools.plotting import plot_result
 
     spec = load_spec(args.spec)  # the arguments are checked before the model is built
     if args.duration is not None:
@@ -301,7 +301,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     metrics["files"] = [str(out / f"{stem}.npz"), str(out / f"{stem}.csv"), str(png)]
     metrics["checks_failed"] = failed
     if args.json:
-        from .simulation import _jsonable
+        from regfb_codegen.run.simulation import _jsonable
 
         print(json.dumps(_jsonable(metrics), sort_keys=True))
     else:
@@ -313,7 +313,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_verify(args: argparse.Namespace) -> int:
-    from .verify import verify
+    from regfb_codegen.checks.verify import verify
 
     _check_count("--samples", args.samples, 1, MAX_VERIFY_SAMPLES)
     model = _load(args.spec)
@@ -326,8 +326,8 @@ def _cmd_verify(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from .bench import bench, summary_lines
-    from .spec import load_spec
+    from regfb_codegen.load import load_spec
+    from regfb_codegen.tools.bench import bench, summary_lines
 
     paths = list(args.specs) or sorted(str(p) for p in Path("specs").glob("*.yaml"))
     if not paths:
@@ -349,7 +349,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
-    from .analyze import analyze, summary_lines
+    from regfb_codegen.checks.analyze import analyze, summary_lines
 
     if args.rate is not None:
         _check_rate("--rate", args.rate)
@@ -368,7 +368,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
 
 
 def _cmd_lint(args: argparse.Namespace) -> int:
-    from .lint import lint
+    from regfb_codegen.checks.lint import lint
 
     _check_count("--samples", args.samples, 10, MAX_LINT_SAMPLES)
     rep = lint(_load(args.spec), samples=args.samples)

@@ -3,8 +3,8 @@
 The independent path: a copy of the 5.1 spec whose trajectory is the constant ``x_v(t0)``
 (every ``t`` of the trajectory expressions replaced by ``t0``) is built by the ordinary pipeline,
 so its own ``controller`` *is* the regulation law; its closed loop is differentiated by central
-finite differences and simulated with :func:`regfb_codegen.simulation.simulate`. Nothing here
-uses the law, the Jacobians or the loop of :mod:`regfb_codegen.analyze`.
+finite differences and simulated with :func:`regfb_codegen.run.simulation.simulate`. Nothing here
+uses the law, the Jacobians or the loop of :mod:`regfb_codegen.checks.analyze`.
 """
 
 from __future__ import annotations
@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 from regfb_codegen import build, load_spec
-from regfb_codegen.analyze import analyze
+from regfb_codegen.checks.analyze import analyze
 from regfb_codegen.cli import main
-from regfb_codegen.simulation import simulate
+from regfb_codegen.run.simulation import simulate
 
 SPEC = Path(__file__).resolve().parent.parent / "specs" / "paper_5_1_singularity.yaml"
 T0 = 0.0

@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 from regfb_codegen import build, load_spec
-from regfb_codegen.bench import (
+from regfb_codegen.cli import main
+from regfb_codegen.tools.bench import (
     NUMPY_REFERENCE_TOLERANCE,
     REFERENCE_PATH,
     _load_py,
@@ -23,7 +24,6 @@ from regfb_codegen.bench import (
     scaling_markdown,
     scaling_rows,
 )
-from regfb_codegen.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
 SPEC = ROOT / "specs" / "paper_5_1_singularity.yaml"
@@ -125,7 +125,7 @@ def test_numpy_reference_equals_generated_code():
     # the reference's own base parameters are the model's (same order)
     assert np.allclose(ref.theta(spec["robot"]["links"]), model.theta_hat0, rtol=1e-9)
     assert np.allclose(ref.theta(spec["simulation"]["plant"]), model.theta_true, rtol=1e-9)
-    from regfb_codegen.backends import load_backend
+    from regfb_codegen.run.backends import load_backend
 
     py = load_backend(model, "python")
     rng = np.random.default_rng(11)
@@ -170,7 +170,7 @@ def test_scaling_table_takes_any_specs(result):
 def test_scaling_variants_are_valid_specs(tmp_path):
     """The specs regfb bench --scaling adds: they load, and have the dimensions the table needs
     (2, 3, 6 joints with the committed specs; 1, 2 and 4 feature points with dim x <= n)."""
-    from regfb_codegen.bench import PLANAR8_POINTS, _elbow_3dof, _read_yaml, scaling_variants
+    from regfb_codegen.tools.bench import PLANAR8_POINTS, _elbow_3dof, _read_yaml, scaling_variants
 
     paths = scaling_variants(tmp_path)
     specs = {p.stem: load_spec(p) for p in paths}
@@ -188,7 +188,7 @@ def test_scaling_variants_are_valid_specs(tmp_path):
         assert sp.robot.n == 8 and len(sp.features) == m and 2 * m <= sp.robot.n
         assert [pt.link for pt in sp.x.points] == list(links)
     # the camera maps the base to the principal point and 1 m in the plane to 500 px
-    from regfb_codegen.taskspace import camera_project
+    from regfb_codegen.symbolic.taskspace import camera_project
 
     cam = specs["bench_planar8_image_m1"].x.camera
     u = np.array(ca.DM(camera_project(cam, np.array([0.2, -0.1, 0.0])))).ravel()
@@ -196,7 +196,7 @@ def test_scaling_variants_are_valid_specs(tmp_path):
 
 
 def test_formulation_comparison_builds_the_same_robots():
-    from regfb_codegen.bench import formulation_comparison
+    from regfb_codegen.tools.bench import formulation_comparison
 
     rows = formulation_comparison()
     assert [(r["n"], r["p"]) for r in rows] == [(6, 36), (6, 36), (8, 22), (8, 22)]
@@ -220,7 +220,7 @@ def model51():
 
 @pytest.fixture(scope="module")
 def c51(model51):
-    from regfb_codegen.backends import load_backend
+    from regfb_codegen.run.backends import load_backend
 
     return load_backend(model51, "c")
 
@@ -272,7 +272,7 @@ def _numpy_loop(model, backend, duration, rate=1000.0, substeps=4):
 
 
 def test_c_loop_is_bit_identical_to_a_numpy_loop(model51, c51):
-    from regfb_codegen.simulation import simulate
+    from regfb_codegen.run.simulation import simulate
 
     res = simulate(model51, backend=c51, mode="sampled", duration=0.5)
     assert res.metrics["success"] and res.metrics["steps"] == 501
@@ -286,7 +286,7 @@ def test_c_loop_equals_the_python_loop_to_rounding(model51, c51):
     Python loop gives the same run to rounding (CasADi folds pi_true into the Python loop's
     plant step, which moves last bits), from the start next to q2 = 0 through the switch to
     x-feedback (0.69 s)."""
-    from regfb_codegen.simulation import simulate
+    from regfb_codegen.run.simulation import simulate
 
     a = simulate(model51, backend=c51, mode="sampled", duration=3.0)
     b = simulate(model51, backend=_PythonLoop(c51), mode="sampled", duration=3.0)
@@ -321,7 +321,7 @@ def test_c_loop_stops_at_a_non_finite_output(model51, c51):
 
 
 def test_simulate_reports_a_failure_of_the_c_loop(model51, c51):
-    from regfb_codegen.simulation import _run_sampled
+    from regfb_codegen.run.simulation import _run_sampled
 
     t = np.arange(20) / 1000.0
     q0 = np.array(model51.spec.simulation.q0)
@@ -336,7 +336,7 @@ def test_simulate_reports_a_failure_of_the_c_loop(model51, c51):
 
 def test_sensor_models_keep_the_python_loop(model51, c51):
     """With a sensor model the C loop is not used (the sensors are simulated in Python)."""
-    from regfb_codegen.simulation import _run_sampled
+    from regfb_codegen.run.simulation import _run_sampled
 
     class Refuse:
         available = True
@@ -408,7 +408,7 @@ def test_dh_plant_solves_the_dynamics(model_dh):
 
 @pytest.fixture(scope="module")
 def model_p8m2(tmp_path_factory):
-    from regfb_codegen.bench import scaling_variants
+    from regfb_codegen.tools.bench import scaling_variants
 
     paths = scaling_variants(tmp_path_factory.mktemp("variants"))
     path = next(p for p in paths if p.name == "bench_planar8_image_m2.yaml")

@@ -4,7 +4,7 @@ Independent sources: hand-written forward kinematics (planar chain; standard DH 
 pose), hand-written cameras (``x = diag(s) Rot(theta) p + o``; ``p_c = R^T (p - o)``,
 ``u = f X/Z + c``), central differences (Richardson, steps 1e-5 and 5e-6) and the closed-form
 interaction matrix ``L(p_c) = [[f_x/Z, 0, -f_x X/Z^2], [0, f_y/Z, -f_y Y/Z^2]]``
-(:func:`~regfb_codegen.taskspace.pinhole_interaction_matrix`) composed with the point Jacobian
+(:func:`~regfb_codegen.symbolic.taskspace.pinhole_interaction_matrix`) composed with the point Jacobian
 rotated into the camera frame, ``J_x = L(p_c) R^T J_p``. For several points, single-point models
 built from the same regions are the second implementation: the blocks of x_d, A (Eq. 52),
 xd_f, w and Delta eps_x must equal theirs, and P_D of Eq. (40) is their sum.
@@ -22,7 +22,7 @@ import pytest
 
 from regfb_codegen import build, load_spec
 from regfb_codegen.spec import Camera, FeaturePoint, Link, Robot, TaskVariable
-from regfb_codegen.taskspace import (
+from regfb_codegen.symbolic.taskspace import (
     camera_project,
     camera_unproject_plane,
     pinhole_interaction_matrix,

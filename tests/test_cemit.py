@@ -1,4 +1,4 @@
-"""Tests of regfb_codegen.cemit: the C core printed from CasADi instruction lists.
+"""Tests of regfb_codegen.emit.cemit: the C core printed from CasADi instruction lists.
 
 Compiled once per module (in parallel): the core of the real 5.1 model
 (``build(load_spec("specs/paper_5_1_singularity.yaml"))``: controller, diagnostics, plant) and
@@ -42,8 +42,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from regfb_codegen import build, cemit, codegen, load_spec, pyemit, testing
-from regfb_codegen.codegen import prepare_function
+from regfb_codegen import build, load_spec, testing
+from regfb_codegen.emit import cemit, codegen, pyemit
+from regfb_codegen.emit.codegen import prepare_function
 from regfb_codegen.errors import GenerationError
 from regfb_codegen.model import GENERATED_FUNCTIONS
 

@@ -18,7 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from regfb_codegen import cli, limits
+from regfb_codegen import cli
+from regfb_codegen.core import limits
 from regfb_codegen.errors import CheckFailed, GenerationError, OutputError, SpecError, ToolError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -301,7 +302,7 @@ def test_error_class_exit_status(capsys, monkeypatch, exc, status, needles):
         raise exc
 
     monkeypatch.delenv(cli.DEBUG_ENV, raising=False)
-    monkeypatch.setattr("regfb_codegen.spec.load_spec", boom)
+    monkeypatch.setattr("regfb_codegen.load.load_spec", boom)
     code, out, err = run_main(capsys, ["lint", str(SPEC)])
     line = assert_one_line(err)
     assert code == status, line
@@ -317,7 +318,7 @@ def test_multi_line_message_is_one_line(capsys, monkeypatch):
     def boom(*_a, **_k):
         raise ToolError(msg)
 
-    monkeypatch.setattr("regfb_codegen.spec.load_spec", boom)
+    monkeypatch.setattr("regfb_codegen.load.load_spec", boom)
     code, _, err = run_main(capsys, ["lint", str(SPEC)])
     line = assert_one_line(err)
     assert code == 2
@@ -330,7 +331,7 @@ def test_debug_env_prints_the_traceback(capsys, monkeypatch):
         raise ZeroDivisionError("division by zero")
 
     monkeypatch.setenv(cli.DEBUG_ENV, "1")
-    monkeypatch.setattr("regfb_codegen.spec.load_spec", boom)
+    monkeypatch.setattr("regfb_codegen.load.load_spec", boom)
     code, _, err = run_main(capsys, ["lint", str(SPEC)])
     assert code == 3
     assert "Traceback (most recent call last)" in err and "in boom" in err
@@ -405,7 +406,7 @@ def test_missing_cross_compiler_is_recorded_not_fatal(monkeypatch, tmp_path):
     """A cross compiler that is not installed (``CROSS`` naming nothing, or a PATH without it)
     is no error of ``generate``: the manifest records that the Cortex-M4 figures were not
     measured (``make test-cortex-m4`` then names the packages to install)."""
-    from regfb_codegen import firmware_report as fw
+    from regfb_codegen.emit import firmware_report as fw
 
     monkeypatch.setenv("CROSS", "regfb-nonexistent-")
     assert fw.measure_controller({}, "p") == {"measured": False,
@@ -452,7 +453,7 @@ def test_diverged_run_exits_1_without_checks(tmp_path, capsys):
 
 
 def test_divergence_names_the_first_non_finite_sample():
-    from regfb_codegen.simulation import divergence
+    from regfb_codegen.run.simulation import divergence
 
     t = np.arange(5) * 0.1
     q = np.zeros((5, 2))
@@ -467,14 +468,14 @@ def test_divergence_names_the_first_non_finite_sample():
 
 @pytest.fixture(scope="module")
 def p51_model():
-    from regfb_codegen.controller import build
-    from regfb_codegen.spec import load_spec
+    from regfb_codegen.load import load_spec
+    from regfb_codegen.model.build import build
 
     return build(load_spec(SPEC))
 
 
 def _result(model, n: int = 200):
-    from regfb_codegen.simulation import SimulationResult
+    from regfb_codegen.run.simulation import SimulationResult
 
     t = np.arange(n) * 1e-3
     q = np.column_stack([np.linspace(1.6, 1.2, n), np.linspace(0.03, 0.5, n)])
@@ -496,7 +497,7 @@ def test_plot_of_a_run_on_its_way_to_overflow(tmp_path, p51_model, monkeypatch):
     that the run diverged and that values were left out."""
     from matplotlib.figure import Figure
 
-    from regfb_codegen.plotting import plot_result
+    from regfb_codegen.tools.plotting import plot_result
 
     titles: list[tuple[str, str]] = []
     orig = Figure.suptitle
@@ -527,7 +528,7 @@ def test_plot_of_a_run_on_its_way_to_overflow(tmp_path, p51_model, monkeypatch):
 def test_plot_title_of_a_good_run(tmp_path, p51_model, monkeypatch):
     from matplotlib.figure import Figure
 
-    from regfb_codegen.plotting import plot_result
+    from regfb_codegen.tools.plotting import plot_result
 
     titles: list[tuple[str, str]] = []
     orig = Figure.suptitle
@@ -556,7 +557,7 @@ def test_operation_cap(p51_model, monkeypatch):
 # bench finds its NumPy reference after a non-editable install
 def test_numpy_reference_is_a_package_module():
     import regfb_codegen
-    from regfb_codegen.bench import REFERENCE_PATH, _load_reference
+    from regfb_codegen.tools.bench import REFERENCE_PATH, _load_reference
 
     assert REFERENCE_PATH.parent == Path(regfb_codegen.__file__).parent
     ref, why = _load_reference(SPEC)
@@ -564,7 +565,7 @@ def test_numpy_reference_is_a_package_module():
 
 
 def test_numpy_reference_missing_fails_the_bench_check(tmp_path, monkeypatch):
-    from regfb_codegen import bench
+    from regfb_codegen.tools import bench
 
     monkeypatch.setattr(bench, "REFERENCE_PATH", tmp_path / "gone.py")
     ref, why = bench._load_reference(SPEC)
@@ -585,7 +586,7 @@ def test_wheel_install_finds_the_numpy_reference(tmp_path):
     assert p.returncode == 0, p.stderr
     assert (target / "regfb_codegen" / "numpy_reference.py").is_file()
     code = ("import sys, regfb_codegen\n"
-            "from regfb_codegen.bench import REFERENCE_PATH, _load_reference\n"
+            "from regfb_codegen.tools.bench import REFERENCE_PATH, _load_reference\n"
             "assert regfb_codegen.__file__.startswith(sys.argv[1]), regfb_codegen.__file__\n"
             "ref, why = _load_reference(sys.argv[2])\n"
             "assert ref is not None, why\n"

@@ -1,4 +1,4 @@
-"""Tests of code generation (regfb_codegen.pyemit, .codegen, .backends) on stand-in models.
+"""Tests of code generation (regfb_codegen.emit.pyemit, .codegen, .backends) on stand-in models.
 
 The stand-in models hold CasADi SX functions with the names and shapes of the model contract
 (``regfb_codegen.model``): ``controller(q[2], qd[2], t, theta_hat[4]) -> (tau[2],
@@ -28,9 +28,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from regfb_codegen import backends, codegen, pyemit
+from regfb_codegen.emit import codegen, pyemit
 from regfb_codegen.errors import GenerationError
 from regfb_codegen.model import GENERATED_FUNCTIONS, Model
+from regfb_codegen.run import backends
 
 N_SAMPLES = 10_000
 TOL = 1e-12
@@ -438,7 +439,7 @@ def test_render_is_deterministic(model, tmp_path):
         import hashlib, sys
         sys.path[:0] = [{str(REPO)!r}, {str(HERE)!r}]
         from test_codegen import make_model
-        from regfb_codegen import codegen
+        from regfb_codegen.emit import codegen
         files = codegen.render(make_model())
         print(hashlib.sha256(b"".join(k.encode() + v for k, v in files.items())).hexdigest())
         """
@@ -656,7 +657,7 @@ def test_pyemit_fmin_fmax_signed_zero_ties_match_casadi():
 
     import casadi as ca
 
-    from regfb_codegen.pyemit import compile_function
+    from regfb_codegen.emit.pyemit import compile_function
 
     x, y = ca.SX.sym("x"), ca.SX.sym("y")
     f = ca.Function("f", [x, y], [ca.fmin(x, y), ca.fmax(x, y)], ["x", "y"], ["lo", "hi"])

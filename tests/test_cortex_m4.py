@@ -1,6 +1,6 @@
 """The Cortex-M4 target: startup code, linker script and Makefile fragment of
 ``templates/cortex_m4/``, run bare-metal on QEMU's mps2-an386 board with semihosting, and the
-size / stack helpers of :mod:`regfb_codegen.firmware_report`.
+size / stack helpers of :mod:`regfb_codegen.emit.firmware_report`.
 
 A demo program stands in for a generated controller: ``demo_ctrl.c`` (a "controller" in
 ``real_t``, double or, with ``-DDEMO_SINGLE_PRECISION``, float with ``sinf``...) and
@@ -32,8 +32,8 @@ REPO = HERE.parent
 if str(REPO) not in sys.path:  # `python tests/test_cortex_m4.py DIR`
     sys.path.insert(0, str(REPO))
 
-from regfb_codegen import firmware_report as fw  # noqa: E402
-from regfb_codegen.codegen import template_env  # noqa: E402
+from regfb_codegen.emit import firmware_report as fw  # noqa: E402
+from regfb_codegen.emit.codegen import template_env  # noqa: E402
 
 RUN_TIMEOUT = 60.0  # seconds; the demo runs in well under one
 STACK_SIZE = 65536

@@ -14,8 +14,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from regfb_codegen import robot as R
 from regfb_codegen.spec import DHLink, Link, Robot
+from regfb_codegen.symbolic import robot as R
 
 
 # ------------------------------------------------------------------------------ independent model
@@ -180,7 +180,7 @@ def test_ur5_home_pose() -> None:
 def test_jx_against_finite_differences() -> None:
     from regfb_codegen.spec import FeaturePoint as S_FeaturePoint
     from regfb_codegen.spec import TaskVariable
-    from regfb_codegen.taskspace import task_dimension, task_map
+    from regfb_codegen.symbolic.taskspace import task_dimension, task_map
 
     rng = np.random.default_rng(3)
     rob = random_dh_robot(rng, 6, (4,))
@@ -381,7 +381,7 @@ def test_dh_base_and_prismatic_accepted(tmp_path) -> None:
 @pytest.fixture(scope="module")
 def dh_model():
     from regfb_codegen import load_spec
-    from regfb_codegen.controller import build
+    from regfb_codegen.model.build import build
 
     return build(load_spec(DH_SPEC))
 
@@ -399,7 +399,7 @@ def test_dh_model_shapes_and_pseudo_inverse(dh_model) -> None:
     np.testing.assert_allclose(x.ravel(), np_frames(rob, q)[-1][:3, 3], atol=1e-12)
     # the controller's J_x^+ is the Moore-Penrose pseudo-inverse: check it through qd_r = J_x^+
     # xd_f where only the feed-forward acts is not separable, so check the building block
-    from regfb_codegen.controller import small_inverse
+    from regfb_codegen.model.build import small_inverse
 
     Js = ca.SX.sym("J", 3, 6)
     Jp = ca.Function("Jp", [Js], [ca.mtimes(Js.T, small_inverse(ca.mtimes(Js, Js.T)))])
@@ -429,7 +429,7 @@ def test_dh_controller_finite_and_matches_dynamics(dh_model) -> None:
 def test_dh_short_closed_loop(dh_model) -> None:
     """2 s sampled at 1 kHz from the start next to the elbow singularity: the arm leaves the
     elbow band on joint feedback and the tool error drops from 0.55 m to centimetres."""
-    from regfb_codegen.simulation import simulate
+    from regfb_codegen.run.simulation import simulate
 
     res = simulate(dh_model, backend="symbolic", mode="sampled", duration=2.0)
     d = res.diagnostics

@@ -65,7 +65,7 @@ def _hits(pattern: re.Pattern[str]) -> list[str]:
 def test_the_scan_covers_the_product_text():
     names = {p.relative_to(ROOT).as_posix() for p in _product_files()}
     for must in ("README.md", "docs/theory.md", "docs/spec.md", "specs/paper_5_1_singularity.yaml",
-                 "templates/c_firmware.h.j2", "regfb_codegen/controller.py", "tests/test_docs.py",
+                 "templates/c_firmware.h.j2", "regfb_codegen/model/build.py", "tests/test_docs.py",
                  "tests/malformed/sensor_r_cartesian.yaml"):
         assert must in names
 

@@ -19,11 +19,11 @@ import numpy as np
 import pytest
 
 from regfb_codegen import build, load_backend, load_spec
+from regfb_codegen.checks.verify import GENERATED_TOL
 from regfb_codegen.cli import main
-from regfb_codegen.regions import reaching_components
-from regfb_codegen.simulation import simulate
+from regfb_codegen.run.simulation import simulate
+from regfb_codegen.symbolic.regions import reaching_components
 from regfb_codegen.testing import central_difference, compare_with_symbolic, sample_inputs
-from regfb_codegen.verify import GENERATED_TOL
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SPEC = os.path.join(ROOT, "specs", "elbow_3dof_singularity.yaml")

@@ -8,7 +8,7 @@ substitutions, Unicode separators, ...). Each goes
   ``name``, ``codegen.prefix``; an expression; a mapping key), where the loader either rejects it
   with a located one-line ``SpecError`` or keeps it exactly (the outcome per field is written here
   from the rules of docs/spec.md, "Names and free text", not asked from the code), and
-- through every escaping function of :mod:`regfb_codegen.escape`, judged by the tool that reads
+- through every escaping function of :mod:`regfb_codegen.core.escape`, judged by the tool that reads
   the target syntax: gcc and clang (strict flags, and the preprocessor's output, which has no
   comments), the Python tokenizer, GNU make, ``cmake -P``, ``git check-ignore``, matplotlib.
 
@@ -39,9 +39,8 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from regfb_codegen import _spec_loader, cli, codegen, load_spec
-from regfb_codegen.errors import ExpressionError, GenerationError, SpecError
-from regfb_codegen.escape import (
+from regfb_codegen import cli, load_spec
+from regfb_codegen.core.escape import (
     ESCAPERS,
     c_comment,
     c_string,
@@ -52,8 +51,7 @@ from regfb_codegen.escape import (
     py_docstring,
     py_string,
 )
-from regfb_codegen.pyemit import _format_docstring
-from regfb_codegen.reserved import (
+from regfb_codegen.core.reserved import (
     C_HEADERS,
     FOLDER_FILES,
     PREFIX_FILES,
@@ -62,6 +60,10 @@ from regfb_codegen.reserved import (
     name_problem,
     prefix_problem,
 )
+from regfb_codegen.emit import codegen
+from regfb_codegen.emit.pyemit import _format_docstring
+from regfb_codegen.errors import ExpressionError, GenerationError, SpecError
+from regfb_codegen.load import loader as _spec_loader
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent

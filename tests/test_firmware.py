@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from regfb_codegen import build, load_spec
-from regfb_codegen.simulation import simulate
+from regfb_codegen.run.simulation import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 GEN = ROOT / "generated" / "paper_5_1_singularity"
@@ -154,7 +154,7 @@ def test_runtime_gains_and_trapezoidal_variant(tmp_path):
     assert "regfb_p51_controller_tunable(" in fw_c
     assert "regfb_p51_controller_measured_tunable(" in fw_c  # the step with a measurement
     errs = _errors(make(out, "test"))
-    # the golden values are correctly rounded (regfb_codegen.reference), the host C calls the
+    # the golden values are correctly rounded (regfb_codegen.core.reference), the host C calls the
     # C library's sin/cos (within one ulp each): equal to rounding
     ulps = 1e-12
     assert errs["step.theta_hat"] <= ulps and errs["step.tau"] <= ulps

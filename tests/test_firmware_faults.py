@@ -34,7 +34,7 @@ import pytest
 
 from regfb_codegen import build, generate, load_backend, load_spec
 from regfb_codegen.errors import SpecError
-from regfb_codegen.simulation import rk4_plant_step, simulate
+from regfb_codegen.run.simulation import rk4_plant_step, simulate
 from regfb_codegen.testing import sample_inputs
 
 ROOT = Path(__file__).resolve().parents[1]

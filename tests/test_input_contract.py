@@ -2,8 +2,8 @@
 
 The C functions take fixed-size arrays of doubles and the firmware step int32 flags that must
 be 0 or 1 (``<prefix>_step`` returns -2 otherwise and changes nothing). Every Python layer
-checks its arguments against that contract (``regfb_codegen.pyemit.INPUT_CHECKS``): the three
-backends of :mod:`regfb_codegen.backends` (symbolic CasADi, generated pure Python, C through
+checks its arguments against that contract (``regfb_codegen.emit.pyemit.INPUT_CHECKS``): the three
+backends of :mod:`regfb_codegen.run.backends` (symbolic CasADi, generated pure Python, C through
 ctypes), the generated pure-Python module ``<prefix>.py`` and the generated ctypes binding
 ``<prefix>_ctypes.py``.
 
@@ -40,7 +40,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from regfb_codegen import backends, build, generate, load_spec
+from regfb_codegen import build, generate, load_spec
+from regfb_codegen.run import backends
 from regfb_codegen.testing import sample_inputs
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -263,7 +264,7 @@ def test_matrix_inputs_take_a_flat_sequence_or_the_matrix_shape(tmp_path):
     the same in the emitted Python and the backends' checks (one code)."""
     import casadi as ca
 
-    from regfb_codegen import pyemit
+    from regfb_codegen.emit import pyemit
 
     A = ca.SX.sym("A", 2, 3)
     f = ca.Function("f", [A], [A[1, 0] - 2 * A[0, 2]], ["A"], ["y"])
@@ -409,7 +410,7 @@ def test_ieee_body_takes_only_the_entries_the_function_reads():
     the fast body raises, must not take it (it was passed by name: NameError at inf)."""
     import casadi as ca
 
-    from regfb_codegen import pyemit
+    from regfb_codegen.emit import pyemit
 
     x, p = ca.SX.sym("x", 2), ca.SX.sym("p", 3)
     f = ca.Function("f", [x, p], [ca.sin(x[1]) * p[2] + ca.sqrt(p[1])], ["x", "p"], ["y"])

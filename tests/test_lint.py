@@ -1,4 +1,4 @@
-"""`regfb lint` (regfb_codegen.lint): the theorem's conditions, checked by sampling.
+"""`regfb lint` (regfb_codegen.checks.lint): the theorem's conditions, checked by sampling.
 
 Every seeded defect of ``tests/lint_specs/`` must be found, and its witness is checked
 independently of the lint: the 2-link kinematics, the region functions and the task function are
@@ -19,8 +19,8 @@ import pytest
 import yaml
 
 from regfb_codegen import build, load_spec
+from regfb_codegen.checks.lint import CONDITIONS, SEVERITIES, Finding, LintReport, lint
 from regfb_codegen.errors import SpecError
-from regfb_codegen.lint import CONDITIONS, SEVERITIES, Finding, LintReport, lint
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "specs" / "paper_5_1_singularity.yaml"
@@ -476,7 +476,7 @@ def test_the_task_region_of_sec_5_2_reaches_outside_the_field_of_view():
 def test_image_jacobian_factors_and_matched_overlap():
     """conditioning_x splits J_x = (dx/dp) J_p: the affine camera factor has sigma ratio
     25/28 (its scales); the overlap margins at the x-boundaries are at least the matched margin
-    (an independent check of regfb_codegen.matching by the lint's own region functions)."""
+    (an independent check of regfb_codegen.symbolic.matching by the lint's own region functions)."""
     model, rep, _ = _run_cam("image_fov")
     c = rep.by_condition("conditioning_x")[0]
     assert c.measured["camera_factor_ratio"] == pytest.approx([25 / 28], rel=1e-12)

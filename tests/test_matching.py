@@ -1,9 +1,9 @@
-"""Region matching (Remark 2, regfb_codegen.matching): ``kind: matched`` r-regions.
+"""Region matching (Remark 2, regfb_codegen.symbolic.matching): ``kind: matched`` r-regions.
 
 Every containment is checked here through the *forward* map r -> x, written out by hand in this
 file (the affine camera ``x = diag(s) Rot(theta) p + o``, the pinhole camera ``p_c = R^T (p - o)``,
 ``u = f X/Z + c``, the 2-link kinematics), independently of the fitting code and of
-``regfb_codegen.taskspace``:
+``regfb_codegen.symbolic.taskspace``:
 
 - an internal matched region A must contain every r where the x-feedback of the internal
   x-region is absent (``f_I <= 0``) grown by the margin box M: no point ``a - delta`` with ``a``
@@ -22,8 +22,8 @@ import numpy as np
 import pytest
 
 from regfb_codegen import build, load_spec
+from regfb_codegen.core.expr import parse_expression
 from regfb_codegen.errors import SpecError
-from regfb_codegen.expr import parse_expression
 from regfb_codegen.spec import BoxRegion, ExpressionRegion, JointRegion, SuperellipseRegion
 
 ROOT = Path(__file__).resolve().parent.parent

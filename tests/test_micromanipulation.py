@@ -19,9 +19,9 @@ import pytest
 import yaml
 
 from regfb_codegen import build, load_backend, load_spec
-from regfb_codegen.expr import parse_expression
-from regfb_codegen.lint import lint
-from regfb_codegen.simulation import simulate
+from regfb_codegen.checks.lint import lint
+from regfb_codegen.core.expr import parse_expression
+from regfb_codegen.run.simulation import simulate
 from regfb_codegen.testing import compare_with_symbolic, sample_inputs
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

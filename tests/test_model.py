@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from regfb_codegen import build, load_spec
+from regfb_codegen import build, load_backend, load_spec
 
 SPEC = "specs/paper_5_1_singularity.yaml"
 
@@ -67,9 +67,9 @@ def test_base_parameters_are_deterministic_and_identifiable(model):
     np.testing.assert_allclose(K @ np.array(model.pi_true), model.theta_true, rtol=1e-15)
 
 
-def test_model_exposes_the_generated_callables(model):
+def test_the_generated_callables_match_the_model(model):
     q, qd, t, th = [1.6, 0.03], [0.1, 0.0], 0.5, list(model.theta_hat0)
     ref = np.array(model["controller"](q, qd, t, th)[0]).ravel()
     for kind in ("python", "c"):
-        out = model.backend(kind, "generated/paper_5_1_singularity").controller(q, qd, t, th)
+        out = load_backend(model, kind, "generated/paper_5_1_singularity").controller(q, qd, t, th)
         assert np.array_equal(out.tau, ref)

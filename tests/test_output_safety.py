@@ -5,7 +5,7 @@ Hostile folders are built by hand here (user files, foreign and lying manifests,
 FIFOs, devices); the expected outcome is the contract of docs/output.md: a refusal with exit 2
 and one line that leaves every entry as it was, or a written folder in which every file the
 render does not own is byte-for-byte what it was. Most cases call
-:func:`regfb_codegen.codegen.write_files` on one render built once; the command line runs in a
+:func:`regfb_codegen.emit.codegen.write_files` on one render built once; the command line runs in a
 subprocess only where exit codes, signals or concurrency are the subject.
 """
 
@@ -26,7 +26,8 @@ from pathlib import Path
 
 import pytest
 
-from regfb_codegen import build, codegen, load_spec
+from regfb_codegen import build, load_spec
+from regfb_codegen.emit import codegen
 from regfb_codegen.errors import GenerationError, OutputRefused, OutputWarning
 
 ROOT = Path(__file__).resolve().parents[1]

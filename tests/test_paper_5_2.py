@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from regfb_codegen import build, load_spec
-from regfb_codegen.backends import load_backend
-from regfb_codegen.simulation import simulate
+from regfb_codegen.run.backends import load_backend
+from regfb_codegen.run.simulation import simulate
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SPEC = os.path.join(ROOT, "specs", "paper_5_2_field_of_view.yaml")
@@ -199,7 +199,12 @@ def test_task_region_reaches_beyond_the_view(model):
 
 
 def test_figure(model, run, tmp_path):
-    from regfb_codegen.plotting import plot_result, r_region_curves, r_to_x_plane, x_to_r_plane
+    from regfb_codegen.tools.plotting import (
+        plot_result,
+        r_region_curves,
+        r_to_x_plane,
+        x_to_r_plane,
+    )
 
     png = tmp_path / "fig8.png"
     plot_result(run, model, str(png))

@@ -1,5 +1,5 @@
-"""Generated folders are byte-identical on every machine (regfb_codegen.reproducible,
-regfb_codegen.reference, regfb_codegen.provenance).
+"""Generated folders are byte-identical on every machine (regfb_codegen.core.reproducible,
+regfb_codegen.core.reference, regfb_codegen.emit.provenance).
 
 Independent sources: mpmath (a second arbitrary-precision library, not MPFR) for the correct
 rounding, NumPy/LAPACK and CasADi's own evaluation for the linear algebra and the reference
@@ -24,11 +24,11 @@ import mpmath
 import numpy as np
 import pytest
 
-from regfb_codegen import reproducible as crm
-from regfb_codegen.controller import build
-from regfb_codegen.provenance import environment_record, manifests_equivalent
-from regfb_codegen.reference import ReferenceFunction, evaluate
-from regfb_codegen.spec import load_spec
+from regfb_codegen.core import reproducible as crm
+from regfb_codegen.core.reference import ReferenceFunction, evaluate
+from regfb_codegen.emit.provenance import environment_record, manifests_equivalent
+from regfb_codegen.load import load_spec
+from regfb_codegen.model.build import build
 from regfb_codegen.testing import sample_inputs
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -202,7 +202,7 @@ def test_environment_record_names_the_versions():
 def test_check_passes_with_another_environment_and_toolchain(tmp_path, model51):
     """A committed folder written on a machine with other package versions and another cross
     compiler is still fresh; a changed file is not."""
-    from regfb_codegen import codegen
+    from regfb_codegen.emit import codegen
 
     out = codegen.generate(model51, tmp_path / "g")
     man = json.loads((out / "manifest.json").read_text())

@@ -15,7 +15,7 @@ import pytest
 import yaml
 
 from regfb_codegen import build, load_spec
-from regfb_codegen.simulation import simulate
+from regfb_codegen.run.simulation import simulate
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SPEC = os.path.join(ROOT, "specs", "paper_5_1_singularity.yaml")

@@ -1,4 +1,4 @@
-"""Tests of the simulation harness (:mod:`regfb_codegen.simulation`) and the figure.
+"""Tests of the simulation harness (:mod:`regfb_codegen.run.simulation`) and the figure.
 
 Most tests run on a small stand-in: a 2-link planar arm with a Cartesian PD controller that has
 the function contract of :class:`regfb_codegen.model.Model` (``controller``, ``diagnostics``,
@@ -23,9 +23,9 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from regfb_codegen import spec as S
-from regfb_codegen.simulation import (
+from regfb_codegen.core.numeric import FastFunction
+from regfb_codegen.run.simulation import (
     SimulationResult,
-    _Fast,
     compute_metrics,
     rk4_plant_step,
     simulate,
@@ -177,7 +177,7 @@ def trk():
 # --------------------------------------------------------------------------------------------------
 def test_fast_call_matches_casadi(reg):
     f = reg.functions["plant"]
-    fast = _Fast(f)
+    fast = FastFunction(f)
     rng = np.random.default_rng(0)
     for _ in range(5):
         a = [rng.normal(size=2), rng.normal(size=2), rng.normal(size=2), np.array(reg.pi_true)]
@@ -187,8 +187,8 @@ def test_fast_call_matches_casadi(reg):
 def test_rk4_plant_matches_solve_ivp(reg):
     """Fixed-step RK4 (4 substeps at 1 kHz) against solve_ivp (rtol 1e-12) over 1 s of ZOH torque."""
     T = 1e-3
-    step = _Fast(rk4_plant_step(reg, T, 4))
-    plant = _Fast(reg.functions["plant"])
+    step = FastFunction(rk4_plant_step(reg, T, 4))
+    plant = FastFunction(reg.functions["plant"])
     pi = np.array(reg.pi_true)
     q, qd = np.array([0.4, 1.1]), np.array([0.5, -0.8])
     y = np.concatenate([q, qd])
@@ -321,7 +321,7 @@ def test_sampled_euler_and_zoh(reg):
 def test_sampled_rk4_against_per_interval_solve_ivp(trk):
     """The whole sampled loop with solve_ivp per interval instead of RK4 gives the same run."""
     res = simulate(trk, backend="symbolic", mode="sampled", duration=0.5)
-    plant = _Fast(trk.functions["plant"])
+    plant = FastFunction(trk.functions["plant"])
     pi = np.array(trk.pi_true)
     T = 1e-3
     y = np.concatenate([res.q[0], res.qd[0]])
@@ -436,7 +436,7 @@ def test_metrics_are_json(tracked):
 
 
 def test_png_written_and_deterministic(tracked, trk, tmp_path):
-    from regfb_codegen.plotting import plot_result, region_curves
+    from regfb_codegen.tools.plotting import plot_result, region_curves
 
     a, b = tmp_path / "a.png", tmp_path / "b.png"
     plot_result(tracked, trk, str(a))

@@ -1,4 +1,4 @@
-"""Tests of the spec loader (regfb_codegen._spec_loader) and the safe expressions (regfb_codegen.expr).
+"""Tests of the spec loader (regfb_codegen.load.loader) and the safe expressions (regfb_codegen.core.expr).
 
 The paper spec must load with the numbers of Sec. 5.1; every file of the malformed corpus in
 ``tests/malformed/`` must give exactly one :class:`SpecError` with the key path, line and message
@@ -23,21 +23,21 @@ import pytest
 import sympy as sp
 import yaml
 
-from regfb_codegen.errors import ExpressionError, SpecError
-from regfb_codegen.expr import (
+from regfb_codegen.core.expr import (
     FUNCTIONS,
     MAX_LENGTH,
     Expression,
     constant_value,
     parse_expression,
 )
+from regfb_codegen.errors import ExpressionError, SpecError
+from regfb_codegen.load import load_spec
 from regfb_codegen.spec import (
     BoxRegion,
     ExpressionRegion,
     JointRegion,
     Spec,
     SuperellipseRegion,
-    load_spec,
 )
 
 ROOT = Path(__file__).resolve().parent.parent

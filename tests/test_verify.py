@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from regfb_codegen import build, load_backend, load_spec
+from regfb_codegen.checks.verify import GENERATED_TOL, verify
 from regfb_codegen.testing import (
     casadi_callable,
     central_difference,
@@ -17,7 +18,6 @@ from regfb_codegen.testing import (
     relative_error,
     sample_inputs,
 )
-from regfb_codegen.verify import GENERATED_TOL, verify
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 GEN = os.path.join(ROOT, "generated", "paper_5_1_singularity")

@@ -5,7 +5,7 @@
  */
 /*
  * Firmware-facing wrappers: plain typed signatures (scalars by value) around the core
- * (regfb_p51_core.c, printed by regfb_codegen.cemit). No heap, no static state: the work
+ * (regfb_p51_core.c, printed by regfb_codegen.emit.cemit). No heap, no static state: the work
  * memory is a fixed-size local array of the core function.
  */
 #include "regfb_p51.h"

@@ -7,7 +7,7 @@
 #define REGFB_P51_CORE_H_INCLUDED
 
 /*
- * Core functions printed by regfb_codegen.cemit from the instruction lists of
+ * Core functions printed by regfb_codegen.emit.cemit from the instruction lists of
  * CasADi SX functions: straight-line C99, one operation per statement, work
  * memory a local array per function (no heap, no static state, reentrant).
  *

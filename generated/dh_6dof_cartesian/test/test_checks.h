@@ -385,7 +385,7 @@ static int32_t regfb_dh6_check_plant(void)
 
 /* init + 200 steps of regfb_dh6_step against the expected torques and theta_hat; the steps
  * alternate between the model's prediction (measured = 0) and measured x with noise,
- * some with feature points not visible (see regfb_codegen.vectors.step_sequence) */
+ * some with feature points not visible (see regfb_codegen.emit.vectors.step_sequence) */
 static int32_t regfb_dh6_check_step(void)
 {
     regfb_dh6_params params = REGFB_DH6_PARAMS_DEFAULT;

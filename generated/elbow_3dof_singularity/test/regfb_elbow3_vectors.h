@@ -13237,7 +13237,7 @@ static const double regfb_elbow3_vec_step_tau_scale = 54.44041293452751;
 
 static const double regfb_elbow3_vec_step_theta_hat_scale = 2.584320443940167;
 
-/* Time of the firmware after k steps: k T modulo the trajectory period, exact (rational arithmetic), T of the double and of the float build; the symbolic controller's torque there at q, qd, theta(0) (regfb_codegen.vectors.long_run_times) */
+/* Time of the firmware after k steps: k T modulo the trajectory period, exact (rational arithmetic), T of the double and of the float build; the symbolic controller's torque there at q, qd, theta(0) (regfb_codegen.emit.vectors.long_run_times) */
 #define REGFB_ELBOW3_VEC_TIME_COUNT 7
 
 static const uint64_t regfb_elbow3_vec_time_steps[7] = {UINT64_C(16777215), UINT64_C(16777216), UINT64_C(16777217), UINT64_C(2147483647), UINT64_C(2147483648), UINT64_C(2147483649), UINT64_C(1099511627776)};
@@ -13278,7 +13278,7 @@ static const double regfb_elbow3_vec_time_qd[1][3] = {
   {0.2, 0.2, 0.2}
 };
 
-/* 1: at q above and qd = 1e+300 (double) / 1e+30 (float) in every joint the law's result is not finite (symbolic controller, regfb_codegen.vectors.overflow_expected) */
+/* 1: at q above and qd = 1e+300 (double) / 1e+30 (float) in every joint the law's result is not finite (symbolic controller, regfb_codegen.emit.vectors.overflow_expected) */
 #define REGFB_ELBOW3_VEC_OVERFLOW_QD REGFB_ELBOW3_REAL_C(1e+300, 1e+30f)
 #define REGFB_ELBOW3_VEC_OVERFLOW_DOUBLE 1
 #define REGFB_ELBOW3_VEC_OVERFLOW_FLOAT 1

@@ -385,7 +385,7 @@ static int32_t regfb_elbow3_check_plant(void)
 
 /* init + 200 steps of regfb_elbow3_step against the expected torques and theta_hat; the steps
  * alternate between the model's prediction (measured = 0) and measured x with noise,
- * some with feature points not visible (see regfb_codegen.vectors.step_sequence) */
+ * some with feature points not visible (see regfb_codegen.emit.vectors.step_sequence) */
 static int32_t regfb_elbow3_check_step(void)
 {
     regfb_elbow3_params params = REGFB_ELBOW3_PARAMS_DEFAULT;

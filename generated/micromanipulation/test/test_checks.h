@@ -389,7 +389,7 @@ static int32_t regfb_micro_check_plant(void)
 
 /* init + 200 steps of regfb_micro_step against the expected torques and theta_hat; the steps
  * alternate between the model's prediction (measured = 0) and measured x, r with noise,
- * some with feature points not visible (see regfb_codegen.vectors.step_sequence) */
+ * some with feature points not visible (see regfb_codegen.emit.vectors.step_sequence) */
 static int32_t regfb_micro_check_step(void)
 {
     regfb_micro_params params = REGFB_MICRO_PARAMS_DEFAULT;

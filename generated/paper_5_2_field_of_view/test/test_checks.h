@@ -385,7 +385,7 @@ static int32_t regfb_p52_check_plant(void)
 
 /* init + 200 steps of regfb_p52_step against the expected torques and theta_hat; the steps
  * alternate between the model's prediction (measured = 0) and measured x with noise,
- * some with feature points not visible (see regfb_codegen.vectors.step_sequence) */
+ * some with feature points not visible (see regfb_codegen.emit.vectors.step_sequence) */
 static int32_t regfb_p52_check_step(void)
 {
     regfb_p52_params params = REGFB_P52_PARAMS_DEFAULT;

@@ -1,0 +1,965 @@
+"""Closed-loop simulation harness: stage 4 of the pipeline (spec -> model -> generated -> **run**).
+
+:func:`simulate` closes the loop between a controller *under test* (the symbolic CasADi function,
+the generated Python module or the generated C library) and the *true* plant, which is always the
+CasADi function ``model.functions["plant"]`` evaluated at the spec's true parameters
+``model.pi_true``. The state is ``z = (q, qd, theta_hat)``.
+
+Two modes
+---------
+``continuous``
+    The controller is evaluated inside an adaptive-step ODE solve (SciPy's ``solve_ivp``
+    integrators, stepped one by one so that a collapsing step size can be caught; ``LSODA`` by
+    default, ``rtol`` and ``atol`` from ``spec.simulation``). The solution is read on the uniform
+    grid ``t_k = k / rate_hz`` through the solver's dense output (as ``t_eval`` does); ``tau`` at
+    those samples is the controller evaluated at the sampled states. ``steps`` counts the
+    right-hand-side evaluations (one controller call each, finite-difference Jacobian calls
+    included).
+``sampled``
+    The controller runs as firmware does: at ``t_k = k T``, ``T = 1 / rate_hz``, it reads
+    ``(q_k, qd_k)`` and returns ``tau_k`` and ``dtheta_hat/dt``; ``tau_k`` is held constant
+    (zero-order hold) on ``[t_k, t_k + T)``; the estimate is advanced by the controller's own update
+    with explicit Euler, ``theta_hat_{k+1} = theta_hat_k + T dtheta_hat/dt(t_k)``; the plant is
+    integrated over the period by ``substeps`` classical RK4 steps (default 4 at 1 kHz, i.e. a
+    0.25 ms step on a smooth ODE; checked against ``solve_ivp`` at ``rtol = 1e-12`` in the tests).
+    ``steps`` counts controller calls (one per sample, the last sample included).
+    With the ``c`` backend and no sensor model the whole loop runs in C
+    (``<prefix>_simulate_sampled``, :class:`regfb_codegen.run.backends.SampledLoop`): the same
+    operations in the same order, on the generated plant at ``model.pi_true``. It agrees with
+    this Python loop to rounding, not bit for bit: :func:`rk4_plant_step` lets CasADi fold
+    ``pi_true`` into the SX expression of the plant, which changes the last bit of some plant
+    evaluations (13 % of random states of the 5.1 plant); over 30 s the two loops differ by
+    3e-14 (5.1) and 6e-12 (6-DOF) relative. With sensors the Python loop is used (the sensor
+    model is Python).
+
+Sensors
+-------
+With ``simulation.sensors`` in the spec (:mod:`regfb_codegen.run.sensors`), the controller under test
+is the measured form ``controller_measured``: at every call it gets the true camera's image of
+each visible feature point (plus noise), ``visible = 0`` and zeros for the others, and the
+measured r when r is an image (a camera gives it). The diagnostics are then those of the measured law
+(``diagnostics_measured``) with ``x`` the true, noise-free sensor reading; ``x_meas``,
+``visible`` (and ``r_meas``) are added. In continuous mode the noise is off (white noise has no
+meaning inside an adaptive-step solve).
+
+Torque limits
+-------------
+With ``robot.torque_limits`` in the spec the plant receives each joint's torque clamped to
+``[-limit, limit]``, in every mode and backend (the sampled C loop included), as the firmware
+``step`` clamps its output; the recorded ``tau`` is the clamped one, ``theta_hat`` is not
+affected (the adaptation law (55) does not depend on tau). Without the key nothing is clamped
+and the runs are those of a spec without limits, bit for bit.
+
+In both modes the diagnostics (``x``, ``x_d``, ``V``, ``Vdot``, ``r_active`` ...) are evaluated after
+the run, vectorised with ``model.functions["diagnostics"].map(N)``, with ``theta =
+model.theta_true`` (so ``V`` contains the true parameter error, Eq. 58).
+
+Metrics
+-------
+See :func:`compute_metrics`; they are also what ``regfb simulate --json`` prints.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from regfb_codegen.core.numeric import FastFunction
+
+__all__ = [
+    "SimulationResult",
+    "simulate",
+    "compute_metrics",
+    "rk4_plant_step",
+    "torque_limits",
+    "divergence",
+    "BACKENDS",
+    "MODES",
+]
+
+#: Backend names accepted by :func:`simulate` (a backend object is accepted too).
+BACKENDS: tuple[str, ...] = ("symbolic", "python", "c")
+#: Simulation modes accepted by :func:`simulate`.
+MODES: tuple[str, ...] = ("continuous", "sampled")
+
+#: Arrays of the state part of a result, in the order they are written to CSV.
+_STATE_FIELDS: tuple[str, ...] = ("q", "qd", "theta_hat", "tau", "theta_hat_dot")
+
+#: Default explicit Runge-Kutta method of the continuous mode (see :func:`simulate`).
+DEFAULT_METHOD = "LSODA"
+
+
+class _SymbolicBackend:
+    """The CasADi ``controller`` function as a backend (``kind = "symbolic"``).
+
+    Same interface as the objects of :func:`regfb_codegen.run.backends.load_backend`:
+    ``controller(q, qd, t, theta_hat) -> (tau, theta_hat_dot)`` as NumPy arrays.
+    """
+
+    kind = "symbolic"
+
+    def __init__(self, model: Any) -> None:
+        self.model = model
+        self._ctrl = FastFunction(model.functions["controller"])
+        f_meas = model.functions.get("controller_measured")  # hand-made models may lack it
+        self._meas = FastFunction(f_meas) if f_meas is not None else None
+
+    def controller(self, q, qd, t, theta_hat):
+        tau, thd = self._ctrl(q, qd, t, theta_hat)
+        return tau.copy(), thd.copy()
+
+    def controller_measured(self, *args):
+        tau, thd = self._meas(*args)
+        return tau.copy(), thd.copy()
+
+
+def _resolve_backend(model: Any, backend: Any, generated_dir: str | None) -> tuple[Any, str]:
+    """Return ``(backend object, kind)`` for a backend name or object."""
+    if isinstance(backend, str):
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {', '.join(BACKENDS)} or a backend object, "
+                             f"got {backend!r}")
+        if backend == "symbolic":
+            return _SymbolicBackend(model), "symbolic"
+        from regfb_codegen.run.backends import (
+            load_backend,  # the generated Python module or the C library
+        )
+
+        obj = load_backend(model, backend, generated_dir)
+        return obj, str(getattr(obj, "kind", backend))
+    if not callable(getattr(backend, "controller", None)):
+        raise TypeError("backend object must have a method controller(q, qd, t, theta_hat)")
+    return backend, str(getattr(backend, "kind", type(backend).__name__))
+
+
+# --------------------------------------------------------------------------------------------------
+# Plant integration
+# --------------------------------------------------------------------------------------------------
+def _symbols_for(*fs: ca.Function):
+    """SX if every function is an SX function (calls are then inlined), else MX."""
+    return ca.SX if all(f.is_a("SXFunction") for f in fs) else ca.MX
+
+
+def rk4_plant_step(model: Any, period: float, substeps: int = 4,
+                   pi: Any = None) -> ca.Function:
+    """The plant advanced over one control period with zero-order-hold torque.
+
+    Parameters
+    ----------
+    model : Model
+        Provides ``functions["plant"]`` (``q, qd, tau, pi -> qdd``) and ``pi_true``.
+    period : float
+        Control period ``T`` [s].
+    substeps : int, optional
+        Classical RK4 steps of size ``T / substeps`` per period.
+    pi : array_like, optional
+        Plant parameters; default ``model.pi_true``.
+
+    Returns
+    -------
+    casadi.Function
+        ``plant_step(q, qd, tau) -> (q_next, qd_next)``.
+    """
+    plant = model.functions["plant"]
+    n = plant.size1_in(0)
+    pi = np.asarray(model.pi_true if pi is None else pi, dtype=float)
+    S = _symbols_for(plant)
+    q0, qd0, tau = S.sym("q", n), S.sym("qd", n), S.sym("tau", n)
+    h = float(period) / int(substeps)
+
+    def f(q, qd):
+        return qd, plant(q, qd, tau, pi)
+
+    q, qd = q0, qd0
+    for _ in range(int(substeps)):
+        k1q, k1v = f(q, qd)
+        k2q, k2v = f(q + h / 2 * k1q, qd + h / 2 * k1v)
+        k3q, k3v = f(q + h / 2 * k2q, qd + h / 2 * k2v)
+        k4q, k4v = f(q + h * k3q, qd + h * k3v)
+        q = q + h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
+        qd = qd + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+    return ca.Function("plant_step", [q0, qd0, tau], [q, qd], ["q", "qd", "tau"],
+                       ["q_next", "qd_next"])
+
+
+def torque_limits(model: Any) -> np.ndarray | None:
+    """The actuator limits ``robot.torque_limits`` [N m] as an array, or ``None`` (no limit).
+
+    Parameters
+    ----------
+    model : Model
+        The built model.
+
+    Returns
+    -------
+    numpy.ndarray or None
+        One limit per joint; the plant receives ``clip(tau, -limit, limit)``, as the firmware
+        ``step`` clamps its torque.
+    """
+    robot = getattr(model.spec, "robot", None)
+    limits = getattr(robot, "torque_limits", None)
+    return None if limits is None else np.asarray(limits, dtype=float)
+
+
+def _saturate(tau: np.ndarray, limits: np.ndarray | None) -> np.ndarray:
+    """``tau`` clamped to ``[-limits, limits]`` (``tau`` itself without limits)."""
+    return tau if limits is None else np.clip(tau, -limits, limits)
+
+
+def _closed_loop_rhs(model: Any) -> ca.Function:
+    """``rhs(t, z) -> dz`` of controller + plant as one CasADi function (symbolic backend)."""
+    ctrl, plant = model.functions["controller"], model.functions["plant"]
+    n, p = ctrl.size1_in(0), ctrl.size1_in(3)
+    S = _symbols_for(ctrl, plant)
+    t, z = S.sym("t"), S.sym("z", 2 * n + p)
+    q, qd, th = z[:n], z[n:2 * n], z[2 * n:]
+    tau, thd = ctrl(q, qd, t, th)
+    limits = torque_limits(model)
+    if limits is not None:
+        tau = ca.fmin(ca.fmax(tau, -limits), limits)
+    qdd = plant(q, qd, tau, np.asarray(model.pi_true, dtype=float))
+    return ca.Function("closed_loop", [t, z], [ca.vertcat(qd, qdd, thd)], ["t", "z"], ["dz"])
+
+
+# --------------------------------------------------------------------------------------------------
+# Result
+# --------------------------------------------------------------------------------------------------
+@dataclass
+class SimulationResult:
+    """Time series and metrics of one closed-loop run.
+
+    Arrays are time-major: ``t`` has shape ``(N,)``; vectors have shape ``(N, k)``; the diagnostics
+    outputs of size 1 (``V``, ``Vdot``, ``r_active``, ``x_active``, ``det_B``, and ``w`` when there
+    is one feature point) have shape ``(N,)``. Diagnostics are also readable as attributes
+    (``result.x``, ``result.V``, ...).
+
+    Attributes
+    ----------
+    t : ndarray
+        Sample times [s] (uniform grid at the spec's control rate).
+    q, qd : ndarray
+        Joint positions [rad] and velocities [rad/s].
+    theta_hat : ndarray
+        Parameter estimate (base parameters, ``model.theta_names``).
+    tau : ndarray
+        Joint torques [N m] at the samples (in sampled mode, held until the next sample).
+    theta_hat_dot : ndarray
+        The adaptation law (55) at the samples.
+    diagnostics : dict of str to ndarray
+        Every output of ``model.functions["diagnostics"]`` (``x``, ``x_d``, ``x_d_nominal``, ``w``,
+        ``de_x``, ``de_r``, ``s``, ``qd_r``, ``V``, ``Vdot``, ``r_active``, ``x_active``,
+        ``det_B``), evaluated at ``theta = model.theta_true``.
+    metrics : dict
+        See :func:`compute_metrics`.
+    backend, mode : str
+        What was run.
+    spec_name : str
+        Name of the spec.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    theta_hat: np.ndarray
+    tau: np.ndarray
+    theta_hat_dot: np.ndarray
+    diagnostics: dict[str, np.ndarray]
+    metrics: dict[str, Any] = field(default_factory=dict)
+    backend: str = ""
+    mode: str = ""
+    spec_name: str = ""
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        # Only called when normal lookup fails: expose the diagnostics as attributes.
+        diag = self.__dict__.get("diagnostics")
+        if diag is not None and name in diag:
+            return diag[name]
+        raise AttributeError(f"{type(self).__name__!s} has no attribute {name!r}")
+
+    # ---- I/O ------------------------------------------------------------------------------------
+    def _meta(self) -> dict[str, Any]:
+        return {"backend": self.backend, "mode": self.mode, "spec_name": self.spec_name,
+                "diagnostics": list(self.diagnostics), "metrics": _jsonable(self.metrics)}
+
+    def save_npz(self, path: str) -> None:
+        """Write every array, plus the metrics and metadata as a JSON string ``meta``, to ``path``.
+
+        Parameters
+        ----------
+        path : str
+            Target file (NumPy ``.npz``; read back with :meth:`load_npz`).
+        """
+        arrays = {"t": self.t, **{k: getattr(self, k) for k in _STATE_FIELDS}}
+        for k, v in self.diagnostics.items():
+            arrays["diag__" + k] = v
+        np.savez(path, meta=np.array(json.dumps(self._meta(), sort_keys=True)), **arrays)
+
+    @classmethod
+    def load_npz(cls, path: str) -> SimulationResult:
+        """Read a file written by :meth:`save_npz`."""
+        with np.load(path, allow_pickle=False) as z:
+            meta = json.loads(str(z["meta"]))
+            diag = {k: z["diag__" + k] for k in meta["diagnostics"]}
+            return cls(t=z["t"], **{k: z[k] for k in _STATE_FIELDS}, diagnostics=diag,
+                       metrics=meta["metrics"], backend=meta["backend"], mode=meta["mode"],
+                       spec_name=meta["spec_name"])
+
+    def _columns(self) -> list[tuple[str, np.ndarray]]:
+        cols: list[tuple[str, np.ndarray]] = [("t", self.t)]
+        for name, a in [*((k, getattr(self, k)) for k in _STATE_FIELDS), *self.diagnostics.items()]:
+            a = np.asarray(a)
+            if a.ndim == 1:
+                cols.append((name, a))
+            else:
+                cols.extend((f"{name}[{j + 1}]", a[:, j]) for j in range(a.shape[1]))
+        return cols
+
+    def to_csv(self, path: str) -> None:
+        """Write the time series as CSV: one row per sample, one column per component.
+
+        The first line is a comment ``# regfb-simulation {json}`` with the metrics and metadata;
+        the header names the columns ``t, q[1], q[2], ..., V, ...`` (1-based component index;
+        size-1 quantities have no index). Values use ``%.17g`` so they read back exactly.
+
+        Parameters
+        ----------
+        path : str
+            Target file (read back with :meth:`from_csv`).
+        """
+        cols = self._columns()
+        data = np.column_stack([c for _, c in cols]) if cols else np.zeros((0, 0))
+        with open(path, "w", newline="") as fh:
+            fh.write("# regfb-simulation " + json.dumps(self._meta(), sort_keys=True) + "\n")
+            w = csv.writer(fh, lineterminator="\n")
+            w.writerow([name for name, _ in cols])
+            for row in data:
+                w.writerow([f"{v:.17g}" for v in row])
+
+    @classmethod
+    def from_csv(cls, path: str) -> SimulationResult:
+        """Read a file written by :meth:`to_csv`."""
+        with open(path, newline="") as fh:
+            first = fh.readline()
+            meta = json.loads(first.split(" ", 2)[2]) if first.startswith("# regfb-simulation") \
+                else {}
+            rows = list(csv.reader(fh))
+        header, body = rows[0], rows[1:]
+        data = np.array([[float(v) for v in r] for r in body], dtype=float).reshape(len(body), -1)
+        groups: dict[str, list[tuple[int, int]]] = {}
+        for col, name in enumerate(header):
+            if name.endswith("]") and "[" in name:
+                base, idx = name[:-1].split("[")
+                groups.setdefault(base, []).append((int(idx), col))
+            else:
+                groups.setdefault(name, []).append((0, col))
+        arrays = {}
+        for base, cols in groups.items():
+            if len(cols) == 1 and cols[0][0] == 0:
+                arrays[base] = data[:, cols[0][1]]
+            else:
+                arrays[base] = data[:, [c for _, c in sorted(cols)]]
+        diag_names = meta.get("diagnostics",
+                              [k for k in arrays if k not in ("t", *_STATE_FIELDS)])
+        return cls(t=arrays["t"], **{k: arrays[k] for k in _STATE_FIELDS},
+                   diagnostics={k: arrays[k] for k in diag_names},
+                   metrics=meta.get("metrics", {}), backend=meta.get("backend", ""),
+                   mode=meta.get("mode", ""), spec_name=meta.get("spec_name", ""))
+
+
+def _jsonable(v: Any) -> Any:
+    """Metrics as plain JSON values (NaN/inf become ``None``)."""
+    if isinstance(v, Mapping):
+        return {str(k): _jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return [_jsonable(x) for x in np.asarray(v).tolist()] if isinstance(v, np.ndarray) \
+            else [_jsonable(x) for x in v]
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return float(v) if math.isfinite(v) else None
+    return v
+
+
+# --------------------------------------------------------------------------------------------------
+# Metrics
+# --------------------------------------------------------------------------------------------------
+def compute_metrics(t: np.ndarray, tau: np.ndarray, diagnostics: Mapping[str, np.ndarray], *,
+                    period: float, tiny: float = float(np.finfo(float).tiny)) -> dict[str, Any]:
+    """The scalar figures of merit of a run (the ``--json`` output of ``regfb simulate``).
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Sample times.
+    tau : ndarray, shape (N, n)
+        Torques at the samples.
+    diagnostics : mapping
+        At least ``x``, ``x_d``, ``x_d_nominal``, ``V``, ``Vdot``, ``r_active``; ``x_active`` and
+        ``det_B`` are used when present.
+    period : float
+        Trajectory period [s] (``spec.features[0].trajectory.period``) defining the last period.
+    tiny : float, optional
+        Floor of ``|V[k]|`` in the relative increase of V.
+
+    Returns
+    -------
+    dict
+        ``tracking_error_final``
+            ``|x - x_d|`` (Euclidean norm over all of x) at the last sample, ``x_d`` the weighted
+            desired trajectory of Eq. (49) that the controller tracks.
+        ``tracking_error_max_last_period``
+            max of ``|x - x_d|`` over the samples with ``t >= t_end - period``.
+        ``nominal_error_max_last_period``
+            The same against the unweighted ``x_d_nominal`` of Eq. (48) (for information: the
+            two coincide wherever ``w = 1``).
+        ``time_left_r_region``
+            The first sample time at which ``r_active`` is 0, i.e. the r-feedback term vanishes
+            (``0.0`` if the run starts outside every r-region; ``None`` if ``r_active`` is 1 at every
+            sample).
+        ``time_r_region_final_exit``
+            The first sample time after which ``r_active`` stays 0 until the end (``None`` if it is
+            1 at the last sample); equals ``time_left_r_region`` when the arm leaves only once.
+        ``lyapunov_max_increase``
+            ``max_k (V[k+1] - V[k]) / max(|V[k]|, tiny)``, the largest relative rise of V between
+            consecutive samples; 0 if V never rises.
+        ``lyapunov_max_increase_abs``
+            ``max_k (V[k+1] - V[k])`` (0 if V never rises).
+        ``vdot_max``
+            max of ``Vdot`` (the right side of (59); should be <= 0).
+        ``torque_max_jump``
+            ``max_k |tau[k+1] - tau[k]|_inf`` between consecutive samples (in sampled mode the
+            step of the zero-order hold between two control periods; in continuous mode the change
+            of the continuous torque over one output period).
+        ``lyapunov_rate_mismatch``
+            ``max_k |(V[k+1] - V[k]) - (t[k+1] - t[k]) (Vdot[k] + Vdot[k+1]) / 2|``: how far the
+            measured change of V departs from the integral of the right side of (59) (trapezoid
+            rule). Meaningful in continuous mode, where it is the integration error plus any term
+            the proof of (59) assumes away (e.g. a weight region beyond the reference region,
+            Eq. 47); in sampled mode it also contains the effect of the zero-order hold.
+        ``lyapunov_rate_mismatch_at``
+            Time of that largest departure.
+        ``det_B_min``
+            min of ``det(I - J_x^+ A J_x)``.
+        ``x_start``, ``x_end``
+            x at the first and the last sample.
+    """
+    t = np.asarray(t, dtype=float)
+    x = _as2d(diagnostics["x"])
+    x_d = _as2d(diagnostics["x_d"])
+    x_dn = _as2d(diagnostics["x_d_nominal"])
+    V = np.asarray(diagnostics["V"], dtype=float).reshape(-1)
+    Vdot = np.asarray(diagnostics["Vdot"], dtype=float).reshape(-1)
+    r_act = np.asarray(diagnostics["r_active"], dtype=float).reshape(-1) > 0.5
+    tau = _as2d(tau)
+    N = t.size
+    out: dict[str, Any] = {}
+    if N == 0:
+        return out
+    err = np.linalg.norm(x - x_d, axis=1)
+    err_n = np.linalg.norm(x - x_dn, axis=1)
+    last = t >= t[-1] - float(period) - 1e-9 * max(1.0, abs(t[-1]))
+    out["tracking_error_final"] = float(err[-1])
+    out["tracking_error_max_last_period"] = float(np.max(err[last]))
+    out["nominal_error_max_last_period"] = float(np.max(err_n[last]))
+
+    off = np.flatnonzero(~r_act)
+    out["time_left_r_region"] = float(t[off[0]]) if off.size else None
+    on = np.flatnonzero(r_act)
+    if not on.size:
+        out["time_r_region_final_exit"] = float(t[0])
+    elif on[-1] == N - 1:
+        out["time_r_region_final_exit"] = None
+    else:
+        out["time_r_region_final_exit"] = float(t[on[-1] + 1])
+
+    if N > 1:
+        dV = np.diff(V)
+        rel = dV / np.maximum(np.abs(V[:-1]), tiny)
+        out["lyapunov_max_increase"] = float(max(0.0, np.max(rel)))
+        out["lyapunov_max_increase_abs"] = float(max(0.0, np.max(dV)))
+        out["lyapunov_max_increase_at"] = float(t[int(np.argmax(rel))]) if np.max(rel) > 0 \
+            else None
+        out["torque_max_jump"] = float(np.max(np.abs(np.diff(tau, axis=0))))
+        gap = np.abs(dV - np.diff(t) * 0.5 * (Vdot[1:] + Vdot[:-1]))
+        out["lyapunov_rate_mismatch"] = float(np.max(gap))
+        out["lyapunov_rate_mismatch_at"] = float(t[int(np.argmax(gap))])
+    else:
+        out["lyapunov_rate_mismatch"] = 0.0
+        out["lyapunov_rate_mismatch_at"] = None
+        out["lyapunov_max_increase"] = 0.0
+        out["lyapunov_max_increase_abs"] = 0.0
+        out["lyapunov_max_increase_at"] = None
+        out["torque_max_jump"] = 0.0
+    out["vdot_max"] = float(np.max(Vdot))
+    out["V_start"] = float(V[0])
+    out["V_end"] = float(V[-1])
+    out["torque_max"] = float(np.max(np.abs(tau)))
+    if "det_B" in diagnostics:
+        out["det_B_min"] = float(np.min(np.asarray(diagnostics["det_B"], dtype=float)))
+    if "x_active" in diagnostics:
+        x_on = np.flatnonzero(np.asarray(diagnostics["x_active"], dtype=float).reshape(-1) > 0.5)
+        out["time_x_first_active"] = float(t[x_on[0]]) if x_on.size else None
+    if "visible" in diagnostics:
+        out.update(_visibility_metrics(t, diagnostics, tau))
+    out["x_start"] = [float(v) for v in x[0]]
+    out["x_end"] = [float(v) for v in x[-1]]
+    return out
+
+
+def _visibility_metrics(t: np.ndarray, diag: Mapping[str, np.ndarray],
+                        tau: np.ndarray | None = None, window: int = 50) -> dict[str, Any]:
+    """``x_used_while_invisible``: samples at which a feature point the sensor could not see
+    still had x-feedback (a non-zero block of de_x) or weight (must be 0);
+    ``time_first_visible`` (every point visible), ``time_invisible`` (total time with some point
+    not visible), ``time_hidden_after_first_visible`` (of that, the time after the first
+    sighting: occlusions), ``time_all_visible_from`` (from then on always visible; ``None`` if
+    not visible at the end), ``visibility_switches`` (changes of any flag) and
+    ``torque_max_jump_at_visibility_switch`` (``max |tau[k+1] - tau[k]|_inf`` within ``window``
+    samples of a switch; ``None`` without switches)."""
+    vis = _as2d(diag["visible"]) > 0.5
+    w = _as2d(diag["w"])
+    de = _as2d(diag["de_x"])
+    m = vis.shape[1]
+    d = de.shape[1] // m
+    used = np.zeros(t.size, dtype=bool)
+    for i in range(m):
+        fb = np.any(de[:, i * d:(i + 1) * d] != 0, axis=1) | (w[:, i] != 0)
+        used |= ~vis[:, i] & fb
+    allv = np.all(vis, axis=1)
+    dt = np.diff(t, append=t[-1] + (t[1] - t[0] if t.size > 1 else 0.0))
+    first = np.flatnonzero(allv)
+    off = np.flatnonzero(~allv)
+    after = np.zeros(t.size, dtype=bool)
+    if first.size:
+        after[first[0]:] = True
+    switches = np.flatnonzero(np.any(vis[1:] != vis[:-1], axis=1)) if t.size > 1 else np.array([])
+    jump = None
+    if tau is not None and switches.size and t.size > 1:
+        dtau = np.max(np.abs(np.diff(_as2d(tau), axis=0)), axis=1)
+        near = np.zeros(dtau.size, dtype=bool)
+        for k in switches:
+            near[max(0, k - window):k + window + 1] = True
+        jump = float(np.max(dtau[near]))
+    return {
+        "x_used_while_invisible": int(np.count_nonzero(used)),
+        "time_first_visible": float(t[first[0]]) if first.size else None,
+        "time_invisible": float(np.sum(dt[~allv])),
+        "time_hidden_after_first_visible": float(np.sum(dt[~allv & after])),
+        "time_all_visible_from": (float(t[0]) if not off.size else
+                                  (float(t[off[-1] + 1]) if off[-1] + 1 < t.size else None)),
+        "visibility_switches": int(switches.size),
+        "torque_max_jump_at_visibility_switch": jump,
+    }
+
+
+def _as2d(a: Any) -> np.ndarray:
+    a = np.asarray(a, dtype=float)
+    return a.reshape(-1, 1) if a.ndim == 1 else a
+
+
+# --------------------------------------------------------------------------------------------------
+# simulate
+# --------------------------------------------------------------------------------------------------
+def simulate(model: Any, *, backend: Any = None, mode: str | None = None,
+             duration: float | None = None, generated_dir: str | None = None,
+             method: str = DEFAULT_METHOD, substeps: int = 4, rate_hz: float | None = None,
+             rtol: float | None = None, atol: float | None = None,
+             max_steps: int = 2_000_000, q0: Any = None) -> SimulationResult:
+    """Run the closed loop of a controller backend and the true plant.
+
+    Parameters
+    ----------
+    model : Model
+        The built model (:func:`regfb_codegen.build`); its ``spec.simulation`` gives ``q0``,
+        ``qd0``, duration, rate and tolerances; ``theta_hat(0) = model.theta_hat0``.
+    backend : {"symbolic", "python", "c"} or object, optional
+        The controller under test: the CasADi function, the generated Python module, the compiled
+        generated C, or any object with ``controller(q, qd, t, theta_hat) -> (tau, theta_hat_dot)``
+        (e.g. from :func:`regfb_codegen.run.backends.load_backend`). Default ``spec.simulation.backend``.
+    mode : {"continuous", "sampled"}, optional
+        See the module docstring. Default ``spec.simulation.mode``.
+    duration : float, optional
+        Simulated time [s]; default ``spec.simulation.duration``.
+    generated_dir : str, optional
+        Folder of the generated code (for the ``python`` and ``c`` backends).
+    method : {"LSODA", "DOP853", "RK45", "RK23", "Radau", "BDF"}, optional
+        Integrator of the continuous mode. ``LSODA`` (Adams, switching to BDF where the loop
+        turns stiff) is the default: it needed the fewest right-hand-side calls at
+        ``rtol = 1e-9`` for comparable accuracy (max joint error against a DOP853
+        ``rtol = 1e-12`` reference). Sec. 5.1 with the paper's gains, 5 s: LSODA 271 calls /
+        3e-9 rad, DOP853 395 / 1e-9, RK45 410 / 1.3e-8; 12 s (through a near-singular transient):
+        LSODA 7,205 / 1.5e-7, DOP853 46,460 / 5.2e-8, RK45 46,622 / 4.4e-7. The retuned spec,
+        60 s: LSODA 15,951 calls, DOP853 54,062, agreeing to 1.5e-6 rad.
+    substeps : int, optional
+        RK4 steps of the plant per control period (sampled mode).
+    rate_hz, rtol, atol : float, optional
+        Override ``spec.simulation.rate_hz`` / ``rtol`` / ``atol``.
+    max_steps : int, optional
+        Continuous mode: stop (``success = False``, results up to that time kept) after this many
+        right-hand-side calls, e.g. when the step size collapses because ``I - J_x^+ A J_x``
+        becomes singular.
+    q0 : array_like, optional
+        Initial joint angles [rad], n values; default ``spec.simulation.q0`` (``regfb simulate
+        --q0``).
+
+    Returns
+    -------
+    SimulationResult
+        Time series on the grid ``t_k = k / rate_hz``, ``k = 0 ... round(duration * rate_hz)``, the
+        diagnostics and :func:`compute_metrics` (plus ``torque_saturated_samples`` with
+        ``robot.torque_limits``: the samples at which a joint's torque is at its limit; and
+        ``backend``, ``mode``, ``steps``,
+        ``duration`` (simulated, shorter than ``duration_requested`` when the run stopped early),
+        ``rate_hz``, ``wall_time_s`` (the loop or the solve and tau at the samples; the
+        diagnostics evaluation afterwards is not included), ``success``, ``message`` and
+        ``diverged``). A run that fails (non-finite controller output, solver failure, exhausted
+        ``max_steps``) is returned up to the last good sample with ``success = False``;
+        ``diverged`` is true when it failed on a non-finite state or output (:func:`divergence`),
+        which ``regfb simulate`` reports as a failed check.
+
+    Raises
+    ------
+    ValueError
+        Unknown backend or mode, a non-positive duration or rate, or a ``q0`` of the wrong size.
+    """
+    sim = model.spec.simulation
+    mode = sim.mode if mode is None else mode
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+    backend = sim.backend if backend is None else backend
+    duration = float(sim.duration if duration is None else duration)
+    rate = float(sim.rate_hz if rate_hz is None else rate_hz)
+    rtol = float(sim.rtol if rtol is None else rtol)
+    atol = float(sim.atol if atol is None else atol)
+    if not (duration > 0 and math.isfinite(duration)):
+        raise ValueError(f"duration must be positive, got {duration}")
+    if not (rate > 0 and math.isfinite(rate)):
+        raise ValueError(f"rate_hz must be positive, got {rate}")
+    obj, kind = _resolve_backend(model, backend, generated_dir)
+
+    n = model.functions["controller"].size1_in(0)
+    p = model.functions["controller"].size1_in(3)
+    q0 = np.asarray(sim.q0 if q0 is None else q0, dtype=float).reshape(-1)
+    qd0 = np.asarray(sim.qd0, dtype=float)
+    th0 = np.asarray(model.theta_hat0, dtype=float)
+    if q0.size != n or qd0.size != n or th0.size != p:
+        raise ValueError(f"initial state sizes q0={q0.size}, qd0={qd0.size}, theta_hat0={th0.size}"
+                         f" do not match the model (n={n}, p={p})")
+    K = int(round(duration * rate))
+    tgrid = np.arange(K + 1) / rate
+
+    from regfb_codegen.run.sensors import sensor_model
+
+    sensor = sensor_model(model)
+    if sensor is not None and mode == "continuous":
+        sensor.noise_x = sensor.noise_r = 0.0
+    wall0 = time.perf_counter()
+    if mode == "sampled":
+        run = _run_sampled(model, obj, kind, tgrid, q0, qd0, th0, 1.0 / rate, substeps, sensor)
+    else:
+        run = _run_continuous(model, obj, kind, tgrid, q0, qd0, th0, method, rtol, atol,
+                              int(max_steps), sensor)
+    wall = time.perf_counter() - wall0
+    tt, q, qd, th, tau, thd, steps, ok, msg, meas = run
+
+    diag = _diagnostics(model, tt, q, qd, th, meas, sensor)
+    period = float(model.spec.features[0].trajectory.period)
+    with np.errstate(all="ignore"):  # a diverging run overflows on the way
+        metrics = compute_metrics(tt, tau, diag, period=period)
+    found = divergence(tt, {"q": q, "qd": qd, "theta_hat": th, "tau": tau,
+                            "theta_hat_dot": thd, "x": diag.get("x", np.zeros((tt.size, 0)))})
+    if found is not None and ok:
+        ok, msg = False, found
+    metrics.update(backend=kind, mode=mode, steps=int(steps), duration=float(tt[-1] if tt.size
+                                                                               else 0.0),
+                   duration_requested=duration, rate_hz=rate, wall_time_s=wall,
+                   success=bool(ok), message=msg,
+                   diverged=bool(found is not None or (not ok and "non-finite" in msg)))
+    if mode == "continuous":
+        metrics.update(method=method, rtol=rtol, atol=atol)
+    else:
+        metrics.update(substeps=int(substeps))
+    limits = torque_limits(model)
+    if limits is not None:  # robot.torque_limits: samples with a joint at its limit
+        metrics.update(torque_saturated_samples=int(np.count_nonzero(
+            np.any(np.abs(tau) >= limits, axis=1))) if tau.size else 0)
+    return SimulationResult(t=tt, q=q, qd=qd, theta_hat=th, tau=tau, theta_hat_dot=thd,
+                            diagnostics=diag, metrics=_jsonable(metrics), backend=kind, mode=mode,
+                            spec_name=str(getattr(model.spec, "name", "")))
+
+
+def divergence(t: np.ndarray, series: Mapping[str, Any]) -> str | None:
+    """The first non-finite sample of a run, or ``None``.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Sample times.
+    series : mapping
+        Name -> array with N rows (the state q, q-dot, theta_hat and the outputs tau,
+        theta_hat-dot, x of a :class:`SimulationResult`).
+
+    Returns
+    -------
+    str or None
+        ``"non-finite <name> at t = <time> s"`` naming the earliest sample with a NaN or an
+        infinity in any of the series, ``None`` if every value is finite.
+    """
+    t = np.asarray(t, dtype=float).reshape(-1)
+    first: tuple[int, str] | None = None
+    for name, values in series.items():
+        a = np.asarray(values, dtype=float).reshape(t.size, -1) if t.size else np.zeros((0, 1))
+        bad = np.flatnonzero(~np.all(np.isfinite(a), axis=1))
+        if bad.size and (first is None or bad[0] < first[0]):
+            first = (int(bad[0]), name)
+    if first is None:
+        return None
+    return f"non-finite {first[1]} at t = {t[first[0]]:.6g} s"
+
+
+def _controller_call(obj: Any, kind: str, model: Any, sensor: Any = None) -> Callable:
+    """``f(q, qd, t, theta_hat) -> (tau, thd)`` with as little overhead as the backend allows.
+
+    With a sensor model: ``f(q, qd, t, theta_hat, meas)`` calls ``controller_measured`` with
+    ``meas = (x_meas, visible, r_meas)``."""
+    if sensor is not None:
+        if isinstance(obj, _SymbolicBackend):
+            fm = obj._meas
+        else:
+            def fm(*args):
+                return obj.controller_measured(*args)
+
+        def call_m(q, qd, t, th, meas):
+            x, vis, r = meas
+            args = (q, qd, t, th, x, vis) if r is None else (q, qd, t, th, x, vis, r)
+            tau, thd = fm(*args)
+            return (np.asarray(tau, dtype=float).reshape(-1),
+                    np.asarray(thd, dtype=float).reshape(-1))
+
+        return call_m
+    if isinstance(obj, _SymbolicBackend):
+        return obj._ctrl  # returns views: callers copy
+
+    def call(q, qd, t, th):
+        tau, thd = obj.controller(q, qd, t, th)
+        return np.asarray(tau, dtype=float).reshape(-1), np.asarray(thd, dtype=float).reshape(-1)
+
+    return call
+
+
+
+
+def _run_sampled(model, obj, kind, tgrid, q0, qd0, th0, T, substeps, sensor=None):
+    """Zero-order-hold loop (see the module docstring)."""
+    loop = getattr(obj, "sampled_loop", None)  # the c backend: the same loop in C
+    if sensor is None and loop is not None and loop.available:
+        N = tgrid.size
+        Q, QD, TH, TAU, THD, last = loop(tgrid, q0, qd0, th0, T, substeps, model.pi_true)
+        ok = last == N
+        msg = "ok" if ok else f"non-finite controller output at t = {tgrid[last]:.6g} s"
+        return (tgrid[:last], Q[:last], QD[:last], TH[:last], TAU[:last], THD[:last],
+                N if ok else last + 1, ok, msg, None)
+    ctrl = _controller_call(obj, kind, model, sensor)
+    limits = torque_limits(model)
+    meas_log: list[tuple] = []
+    step = FastFunction(rk4_plant_step(model, T, substeps))
+    N = tgrid.size
+    n, p = q0.size, th0.size
+    Q, QD, TH = np.empty((N, n)), np.empty((N, n)), np.empty((N, p))
+    TAU, THD = np.empty((N, n)), np.empty((N, p))
+    q, qd, th = q0.copy(), qd0.copy(), th0.copy()
+    ok, msg, last, calls = True, "ok", N, 0
+    for k in range(N):
+        Q[k], QD[k], TH[k] = q, qd, th
+        if sensor is None:
+            tau, thd = ctrl(q, qd, tgrid[k], th)
+        else:
+            meas = sensor.measure(q)
+            meas_log.append(meas)
+            tau, thd = ctrl(q, qd, tgrid[k], th, meas)
+        calls += 1
+        TAU[k], THD[k] = tau, thd
+        if not (np.all(np.isfinite(TAU[k])) and np.all(np.isfinite(THD[k]))):
+            ok, msg, last = False, f"non-finite controller output at t = {tgrid[k]:.6g} s", k
+            break
+        if limits is not None:
+            TAU[k] = _saturate(TAU[k], limits)
+        if k + 1 < N:
+            qn, qdn = step(q, qd, TAU[k])
+            q, qd = qn.copy(), qdn.copy()
+            th = th + T * THD[k]
+    return (tgrid[:last], Q[:last], QD[:last], TH[:last], TAU[:last], THD[:last], calls, ok, msg,
+            _stack_meas(meas_log[:last]) if sensor is not None else None)
+
+
+def _stack_meas(log: list[tuple]) -> dict[str, np.ndarray]:
+    out = {"x_meas": np.array([m[0] for m in log]), "visible": np.array([m[1] for m in log])}
+    if log and log[0][2] is not None:
+        out["r_meas"] = np.array([m[2] for m in log])
+    return out
+
+
+def _run_continuous(model, obj, kind, tgrid, q0, qd0, th0, method, rtol, atol, max_steps,
+                    sensor=None):
+    """Adaptive-step solve of the closed loop, read on ``tgrid`` (see the module docstring)."""
+    n = q0.size
+    calls = [0]
+    limits = torque_limits(model)
+    if sensor is not None:
+        ctrl_m = _controller_call(obj, kind, model, sensor)
+        plant_m = FastFunction(model.functions["plant"])
+        pi_m = np.asarray(model.pi_true, dtype=float)
+
+        def rhs(t, z):
+            calls[0] += 1
+            q, qd, th = z[:n], z[n:2 * n], z[2 * n:]
+            tau, thd = ctrl_m(q, qd, t, th, sensor.measure(q))
+            qdd = plant_m(q, qd, _saturate(tau, limits), pi_m)[0]
+            return np.concatenate([qd, qdd, thd])
+    elif isinstance(obj, _SymbolicBackend):
+        f = FastFunction(_closed_loop_rhs(model))
+
+        def rhs(t, z):
+            calls[0] += 1
+            return f(t, z)[0].copy()
+    else:
+        ctrl = _controller_call(obj, kind, model)
+        plant = FastFunction(model.functions["plant"])
+        pi = np.asarray(model.pi_true, dtype=float)
+
+        def rhs(t, z):
+            calls[0] += 1
+            q, qd, th = z[:n], z[n:2 * n], z[2 * n:]
+            tau, thd = ctrl(q, qd, t, th)
+            qdd = plant(q, qd, _saturate(tau, limits), pi)[0]
+            return np.concatenate([qd, qdd, thd])
+
+    from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau
+
+    solvers = {"DOP853": DOP853, "RK45": RK45, "RK23": RK23, "LSODA": LSODA, "Radau": Radau,
+               "BDF": BDF}
+    if method not in solvers:
+        raise ValueError(f"method must be one of {', '.join(solvers)}, got {method!r}")
+    z0 = np.concatenate([q0, qd0, th0])
+    Z = np.empty((tgrid.size, z0.size))
+    Z[0] = z0
+    filled = 1
+    solver = solvers[method](rhs, float(tgrid[0]), z0, float(tgrid[-1]), rtol=rtol, atol=atol)
+    ok, msg = True, "The solver successfully reached the end of the integration interval."
+    while solver.status == "running" and filled < tgrid.size:
+        err = solver.step()
+        if solver.status == "failed":
+            ok, msg = False, f"solver failed at t = {solver.t:.6g} s: {err}"
+            break
+        j = int(np.searchsorted(tgrid, solver.t, side="right"))
+        if solver.status == "finished":
+            j = tgrid.size
+        if j > filled:  # read the new grid points from the step's dense output
+            Z[filled:j] = solver.dense_output()(tgrid[filled:j]).T
+            filled = j
+        if not np.all(np.isfinite(solver.y)):
+            ok, msg = False, f"non-finite state at t = {solver.t:.6g} s"
+            break
+        if calls[0] >= max_steps:
+            ok, msg = False, (f"stopped at t = {solver.t:.6g} s: budget of {max_steps} "
+                              "right-hand-side calls exhausted (the step size collapsed: see det_B)")
+            break
+    Z, tt = Z[:filled], tgrid[:filled]
+    keep = np.all(np.isfinite(Z), axis=1)
+    if not np.all(keep):
+        last = int(np.argmin(keep))
+        Z, tt = Z[:last], tt[:last]
+    Q, QD, TH = Z[:, :n].copy(), Z[:, n:2 * n].copy(), Z[:, 2 * n:].copy()
+    if sensor is not None:
+        ctrl_m = _controller_call(obj, kind, model, sensor)
+        log = [sensor.measure(Q[k]) for k in range(tt.size)]
+        TAU, THD = np.empty_like(Q), np.empty_like(TH)
+        for k in range(tt.size):
+            TAU[k], THD[k] = ctrl_m(Q[k], QD[k], tt[k], TH[k], log[k])
+        return (tt, Q, QD, TH, _saturate(TAU, limits), THD, calls[0], ok, msg,
+                _stack_meas(log))
+    TAU, THD = _controller_on_samples(model, obj, tt, Q, QD, TH)
+    return tt, Q, QD, TH, _saturate(TAU, limits), THD, calls[0], ok, msg, None
+
+
+def _controller_on_samples(model, obj, tt, Q, QD, TH):
+    """tau and dtheta_hat/dt at the output samples (vectorised for the symbolic backend)."""
+    N = tt.size
+    if N == 0:
+        return np.zeros_like(Q), np.zeros_like(TH)
+    if isinstance(obj, _SymbolicBackend):
+        F = model.functions["controller"].map(N)
+        tau, thd = F(Q.T, QD.T, tt.reshape(1, -1), TH.T)
+        return np.asarray(tau).T.copy(), np.asarray(thd).T.copy()
+    ctrl = _controller_call(obj, "", model)
+    TAU, THD = np.empty_like(Q), np.empty_like(TH)
+    for k in range(N):
+        TAU[k], THD[k] = ctrl(Q[k], QD[k], tt[k], TH[k])
+    return TAU, THD
+
+
+def _diagnostics(model, tt, Q, QD, TH, meas=None, sensor=None) -> dict[str, np.ndarray]:
+    """Every output of ``diagnostics`` at the samples, vectorised with ``map`` (with a sensor:
+    ``diagnostics_measured`` at the measurements, ``x`` the true reading, plus the
+    measurements)."""
+    if meas is not None and sensor is not None:
+        return _diagnostics_measured(model, tt, Q, QD, TH, meas, sensor)
+    theta = np.asarray(model.theta_true, dtype=float)
+    return _mapped_outputs(model.functions["diagnostics"], tt.size,
+                           lambda: [Q.T, QD.T, tt.reshape(1, -1), TH.T, theta])
+
+
+def _mapped_outputs(D: ca.Function, N: int, args: Callable[[], list]) -> dict[str, np.ndarray]:
+    """The outputs of ``D`` over N samples, by name, time-major (``(N,)`` for a scalar, else
+    ``(N, k)``); ``args()`` gives the column-stacked inputs (called only when N > 0)."""
+    names = D.name_out()
+    if N == 0:
+        return {k: np.zeros((0,) if D.nnz_out(i) == 1 else (0, D.nnz_out(i)))
+                for i, k in enumerate(names)}
+    out = D.map(N)(*args())
+    if not isinstance(out, (list, tuple)):
+        out = [out]
+    res = {}
+    for k, v in zip(names, out, strict=True):
+        a = np.asarray(v, dtype=float).T  # (N, k)
+        res[k] = a[:, 0].copy() if a.shape[1] == 1 else a.copy()
+    return res
+
+
+def _diagnostics_measured(model, tt, Q, QD, TH, meas, sensor) -> dict[str, np.ndarray]:
+    D = model.functions["diagnostics_measured"]
+    N = tt.size
+    theta = np.asarray(model.theta_true, dtype=float)
+    n_x = D.size1_in("x_meas")
+    if N == 0:
+        res = _mapped_outputs(D, 0, list)
+        res.update(x_meas=np.zeros((0, n_x)), visible=np.zeros((0, D.size1_in("visible"))))
+        return res
+    x_true = np.array(sensor.true_x.map(N)(Q.T)).T.reshape(N, n_x)
+    # V of (58) is a function of the true state: where a point is invisible (its measurement is
+    # zeros) the diagnostics use its true image; de_x and w are masked by visible anyway
+    x_diag = meas["x_meas"].copy()
+    for i, b in enumerate(sensor.blocks):
+        hid = meas["visible"][:, i] < 0.5
+        x_diag[hid, b] = x_true[hid, b]
+    args = [Q.T, QD.T, tt.reshape(1, -1), TH.T, theta, x_diag.T, meas["visible"].T]
+    if "r_meas" in D.name_in():
+        args.append(meas["r_meas"].T)
+    res = _mapped_outputs(D, N, lambda: args)
+    res.pop("x")
+    res["x_meas"] = meas["x_meas"].copy()
+    res["x"] = x_true
+    res["visible"] = meas["visible"].reshape(N, -1).copy()
+    if "r_meas" in meas:
+        res["r_meas"] = meas["r_meas"].copy()
+    return res

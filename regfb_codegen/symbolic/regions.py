@@ -1,0 +1,169 @@
+"""Region functions, Eqs. (7)-(8), (15), (18)-(27), (34), (37), and the weight factors (A.1)-(A.3).
+
+Every function here maps task-space symbols (r or x) to SX expressions; the composition with the
+kinematics happens in :mod:`regfb_codegen.model.build`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from regfb_codegen.core.expr import parse_expression
+from regfb_codegen.core.reproducible import power, row_sums
+from regfb_codegen.spec.types import (
+    BoxRegion,
+    DesiredExternal,
+    DesiredInternal,
+    ExpressionRegion,
+    JointRegion,
+    ReachingRegion,
+    SuperellipseRegion,
+    TaskRegion,
+    Weight,
+)
+
+__all__ = [
+    "RegionComponent",
+    "reaching_components",
+    "superellipse",
+    "superellipse_value",
+    "unit_superellipse_points",
+    "task_function",
+    "task_boundary",
+    "weight_external",
+    "weight_internal",
+    "weight",
+]
+
+
+@dataclass(frozen=True)
+class RegionComponent:
+    """One scalar region function ``h(r)`` of Eq. (18) (external) or (19) (internal)."""
+
+    h: ca.SX
+    side: str  # "external": r-feedback where h >= 0; "internal": where h <= 0
+    k_r: float
+
+
+def _expr_symbols(r: ca.SX, joint: bool) -> dict[str, ca.SX]:
+    env = {f"r{i + 1}": r[i] for i in range(r.shape[0])}
+    if joint:
+        env.update({f"q{i + 1}": r[i] for i in range(r.shape[0])})
+    return env
+
+
+def reaching_components(
+    regions: Sequence[ReachingRegion], r: ca.SX, r_is_joint: bool
+) -> list[RegionComponent]:
+    """Scalar region functions of every r-region.
+
+    ``JointRegion``: Eq. (7) ``b^2 - (q_j - c)^2`` (external) / Eq. (8) ``(q_j - c)^2 - b^2``
+    (internal). ``SuperellipseRegion``: ``1 - sum(((r-c)/a)^n)`` / its negative.
+    ``BoxRegion``: Eq. (15), one component per axis, per-side boundaries.
+    ``ExpressionRegion``: the user's ``h(r)``.
+    """
+    out: list[RegionComponent] = []
+    for reg in regions:
+        if isinstance(reg, JointRegion):
+            e = (r[reg.joint - 1] - reg.center) ** 2 - reg.half_width**2
+            out.append(RegionComponent(-e if reg.side == "external" else e, reg.side, reg.k_r))
+        elif isinstance(reg, SuperellipseRegion):
+            s = superellipse(r, reg.center, reg.semi_axes, reg.order)
+            out.append(RegionComponent(-s if reg.side == "external" else s, reg.side, reg.k_r))
+        elif isinstance(reg, BoxRegion):
+            for k in range(r.shape[0]):
+                c = reg.center[k]
+                b = ca.if_else(r[k] <= c, reg.lower[k], reg.upper[k])
+                h = (r[k] - c) ** 2 / (b - c) ** 2 - 1
+                out.append(RegionComponent(h, "external", reg.k_r))
+        elif isinstance(reg, ExpressionRegion):
+            allowed = [f"r{i + 1}" for i in range(r.shape[0])]
+            if r_is_joint:
+                allowed += [f"q{i + 1}" for i in range(r.shape[0])]
+            h = parse_expression(reg.expression, allowed).casadi(_expr_symbols(r, r_is_joint))
+            out.append(RegionComponent(h, reg.side, reg.k_r))
+        else:  # pragma: no cover - the loader admits only the types above
+            raise TypeError(f"unknown region type {type(reg).__name__}")
+    return out
+
+
+def superellipse(
+    x: ca.SX, center: Sequence[float], semi_axes: Sequence[float], order: int, scale: float = 1.0
+) -> ca.SX:
+    """``sum_k ((x_k - c_k) / (scale a_k))^n - 1``: Eqs. (22), (23) (scale 1), (34) (scale
+    kappa_E), (37) (scale kappa_I) and the weight regions of Appendix A."""
+    terms = [((x[k] - center[k]) / (scale * semi_axes[k])) ** order for k in range(x.shape[0])]
+    return ca.sum1(ca.vertcat(*terms)) - 1
+
+
+def superellipse_value(X: np.ndarray, center: Sequence[float], semi_axes: Sequence[float],
+                       order: int) -> np.ndarray:
+    """Numeric :func:`superellipse` at the rows of ``X`` (shape ``(N, dim)`` or ``(dim,)``):
+    ``sum_k ((x_k - c_k) / a_k)^n - 1``."""
+    X = np.asarray(X, dtype=float)
+    u = (X - np.asarray(center, dtype=float)) / np.asarray(semi_axes, dtype=float)
+    return row_sums(power(u, order)) - 1.0
+
+
+def unit_superellipse_points(rng: np.random.Generator, count: int, dim: int,
+                             order: int) -> np.ndarray:
+    """``count`` points u with ``sum_k u_k^order = 1`` (the unit superellipse), spread by random
+    Gaussian directions; shape ``(count, dim)``."""
+    d = rng.standard_normal((count, dim))
+    # reproducible power and row sums, not NumPy's CPU-dispatched power and sum: these points
+    # place states of the golden vectors (regfb_codegen.core.reproducible)
+    scale = power(row_sums(power(np.abs(d), order)), 1.0 / order)
+    return d / scale[:, None]
+
+
+def task_boundary(x: ca.SX, x_d: ca.SX, task: TaskRegion) -> ca.SX:
+    """Per-side boundary positions ``x_b`` of Eq. (27): ``lower`` where ``x <= x_d``, else ``upper``."""
+    return ca.vertcat(
+        *[ca.if_else(x[k] <= x_d[k], task.lower[k], task.upper[k]) for k in range(x.shape[0])]
+    )
+
+
+def task_function(x: ca.SX, x_d: ca.SX, task: TaskRegion) -> ca.SX:
+    """Task-oriented region ``f_T(x) = sum_k (x_k - x_dk)^2 / (x_bk - x_dk)^2 - 1``, Eq. (27)."""
+    xb = task_boundary(x, x_d, task)
+    return ca.sum1((x - x_d) ** 2 / (xb - x_d) ** 2) - 1
+
+
+def _smooth_step(f: ca.SX, kappa: float, order: int) -> ca.SX:
+    """``{f^4 - (kappa^n - 1)^4}^4 / (kappa^n - 1)^16`` clipped to [0, 1] (Appendix A).
+
+    Written branch-free: with ``u = min(0, f)`` and ``c0 = kappa^n - 1``,
+    ``(max(0, c0^4 - u^4) / c0^4)^4`` is 1 where ``f >= 0``, 0 where ``f <= c0`` (the inner
+    boundary) and the polynomial of (A.2)/(A.3) in between (even power: ``(a-b)^4 = (b-a)^4``).
+    Dividing before the last power makes the value at ``f >= 0`` exactly 1 in floating point
+    (``c0^4 / c0^4``), so ``w`` is exactly 0 outside the weight region; the guard of Eq. (53)
+    in :mod:`regfb_codegen.model.build` relies on it.
+    """
+    c4 = (kappa**order - 1.0) ** 4
+    u = ca.fmin(0, f)
+    return (ca.fmax(0, c4 - u**4) / c4) ** 4
+
+
+def weight_external(x: ca.SX, reg: DesiredExternal, wt: Weight | None = None) -> ca.SX:
+    """External weight ``w_Ei`` of Eq. (A.2): 1 inside ``kappa_w c``, 0 outside ``c``."""
+    wt = wt or reg.weight
+    f = superellipse(x, reg.center, wt.semi_axes, reg.order)
+    return 1 - _smooth_step(f, wt.kappa, reg.order)
+
+
+def weight_internal(x: ca.SX, reg: DesiredInternal) -> ca.SX:
+    """Internal weight ``w_Iij`` of Eq. (A.3): 0 inside ``kappa_w d``, 1 outside ``d``."""
+    f = superellipse(x, reg.center, reg.weight.semi_axes, reg.order)
+    return _smooth_step(f, reg.weight.kappa, reg.order)
+
+
+def weight(x: ca.SX, ext: DesiredExternal, internals: Sequence[DesiredInternal]) -> ca.SX:
+    """Weight factor ``w_i = w_Ei prod_j w_Iij``, Eq. (A.1)."""
+    w = weight_external(x, ext)
+    for reg in internals:
+        w = w * weight_internal(x, reg)
+    return w

@@ -1,0 +1,506 @@
+"""Figure of a simulation run, in the spirit of Figs. 7 and 8 of Li & Cheah.
+
+:func:`plot_result` draws: (a) the path of feature point 1 in the plane of x (Cartesian or image)
+with the regions of the spec, the r-regions mapped into that plane; when r lives in another plane
+than x (e.g. r = p Cartesian and x an image, Sec. 5.2), (a') the path of r in its own plane with
+the r-regions and the x-regions mapped back (the field of view and occlusions of a camera seen on
+the table); (b) the tracking error in the units of x, (c) the joint angles, (d) the torques, (e) the
+Lyapunov function V(t) and (f) which feedback is active when (and, with a sensor model, when
+feature point 1 is visible), with the weight factor w(t). Matplotlib's non-interactive Agg canvas
+is used (no display needed) and the PNG carries no software/date metadata, so the same result
+gives the same bytes.
+
+A diverged run (``metrics["diverged"]``, or any run with ``success`` false) is drawn up to its
+last sample with the failure in red in the title; values that are not finite or larger than
+:data:`PLOT_MAX` in magnitude (a run on its way to overflow) are left out of the panels rather
+than breaking the axis scaling, and the title says so.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from regfb_codegen.core.escape import mathtext_text
+
+__all__ = ["plot_result", "region_curves", "r_region_curves", "r_to_x_plane", "x_to_r_plane",
+           "PLOT_MAX"]
+
+#: Largest magnitude drawn: beyond it Matplotlib's tick and limit arithmetic overflows (a span
+#: of +-1e308 is infinite), so such samples are left out like NaN.
+PLOT_MAX = 1e100
+
+
+class _Drawable:
+    """Masks what cannot be drawn (NaN, infinity, |v| > PLOT_MAX) and remembers that it did."""
+
+    def __init__(self) -> None:
+        self.hidden = 0
+
+    def __call__(self, values: Any) -> np.ndarray:
+        a = np.array(values, dtype=float)
+        with np.errstate(invalid="ignore"):
+            bad = ~np.isfinite(a) | (np.abs(a) > PLOT_MAX)
+        if bad.any():
+            self.hidden += int(bad.sum())
+            a[bad] = np.nan
+        return a
+
+
+def _superellipse(center, semi_axes, order: int, scale: float = 1.0, n: int = 721) -> np.ndarray:
+    """Points of ``sum(((x - c) / (scale a))^order) = 1`` in the plane, shape (n, 2)."""
+    th = np.linspace(0.0, 2.0 * np.pi, n)
+    c, s = np.cos(th), np.sin(th)
+    e = 2.0 / float(order)
+    a = np.asarray(semi_axes, dtype=float) * scale
+    return np.column_stack([center[0] + a[0] * np.sign(c) * np.abs(c) ** e,
+                            center[1] + a[1] * np.sign(s) * np.abs(s) ** e])
+
+
+def _tip_set(model: Any, q_fixed: dict[int, float], q_ref: np.ndarray, n: int = 721) -> np.ndarray | None:
+    """Tool positions when the joints of ``q_fixed`` (0-based) are held and q1 sweeps [-pi, pi]."""
+    kin = model.functions.get("kinematics") if hasattr(model.functions, "get") else None
+    if kin is None:
+        return None
+    Q = np.tile(np.asarray(q_ref, dtype=float).reshape(-1, 1), (1, n))
+    free = 0 if 0 not in q_fixed else next((j for j in range(Q.shape[0]) if j not in q_fixed), None)
+    if free is None:
+        return None
+    Q[free] = np.linspace(-np.pi, np.pi, n)
+    for j, v in q_fixed.items():
+        Q[j] = v
+    x = np.asarray(kin.map(n)(Q)[0] if kin.n_out() > 1 else kin.map(n)(Q), dtype=float)
+    return x[:2].T
+
+
+def _task_curve(x_d, lower, upper, n: int = 721) -> np.ndarray:
+    """The task region boundary ``f_T = 0`` of Eq. (27) around ``x_d``: four quarter ellipses with
+    semi-axes ``x_b - x_d`` (``lower`` where ``x <= x_d``, ``upper`` otherwise)."""
+    th = np.linspace(0.0, 2.0 * np.pi, n)
+    c, s = np.cos(th), np.sin(th)
+    ax = np.where(c > 0, upper[0] - x_d[0], x_d[0] - lower[0])
+    ay = np.where(s > 0, upper[1] - x_d[1], x_d[1] - lower[1])
+    return np.column_stack([x_d[0] + ax * c, x_d[1] + ay * s])
+
+
+def _plane_point_map(src: Any, dst: Any) -> Any:
+    """A map of points (k, 2) of the plane of task variable ``src`` into the plane of ``dst``
+    (both ``cartesian`` or ``image`` variables of a planar robot, or of the same point), through
+    the table plane: an image is unprojected onto z = 0 by its camera
+    (:func:`~regfb_codegen.symbolic.taskspace.camera_unproject_plane`), a table point projected by the
+    other camera (:func:`~regfb_codegen.symbolic.taskspace.camera_project`). ``None`` if either is a
+    joint variable or the two variables are not the same point of the robot."""
+    if src.kind == "joint" or dst.kind == "joint":
+        return None
+    if src.points and dst.points and src.points[0] != dst.points[0]:
+        return None
+    import casadi as ca
+
+    from regfb_codegen.symbolic.taskspace import camera_project, camera_unproject_plane
+
+    def to_table(pts: np.ndarray) -> np.ndarray:
+        if src.kind != "image":
+            return pts
+        return np.array([camera_unproject_plane(src.camera, x)[:2] for x in pts])
+
+    def from_table(pts: np.ndarray) -> np.ndarray:
+        if dst.kind != "image":
+            return pts
+        return np.array([np.asarray(ca.evalf(camera_project(dst.camera, p))).ravel()
+                         for p in pts])
+
+    def f(pts: Any) -> np.ndarray:
+        pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+        if src.kind == dst.kind and (src.kind != "image" or src.camera == dst.camera):
+            return pts.copy()
+        return from_table(to_table(pts))
+
+    return f
+
+
+def r_to_x_plane(model: Any) -> Any:
+    """``f(points (k, 2)) -> (k, 2)``: points of the plane of r mapped into the plane of x
+    (identity when both are the Cartesian point; through the camera when x is its image), or
+    ``None`` when r is the joint vector or another point than feature point 1 of x."""
+    return _plane_point_map(model.spec.r, model.spec.x)
+
+
+def x_to_r_plane(model: Any) -> Any:
+    """The inverse of :func:`r_to_x_plane` (e.g. the field of view of a camera drawn on the
+    table), or ``None``."""
+    return _plane_point_map(model.spec.x, model.spec.r)
+
+
+def _separate_r_plane(model: Any) -> bool:
+    """True when r is a planar variable in another plane than x (a panel of its own is drawn)."""
+    r, x = model.spec.r, model.spec.x
+    if r.kind == "joint" or model.spec.robot.kind == "dh":
+        return False
+    return r.kind != x.kind or (r.kind == "image" and r.camera != x.camera)
+
+
+def _densify(pts: np.ndarray, per_edge: int = 60) -> np.ndarray:
+    """A polygon with ``per_edge`` points on every edge (so that a camera map bends it right)."""
+    out = [a + (b - a) * s for a, b in zip(pts[:-1], pts[1:], strict=True)
+           for s in np.linspace(0.0, 1.0, per_edge, endpoint=False)]
+    return np.array([*out, pts[-1]])
+
+
+def _box(lo: np.ndarray, up: np.ndarray) -> np.ndarray:
+    return np.array([[lo[0], lo[1]], [up[0], lo[1]], [up[0], up[1]], [lo[0], up[1]],
+                     [lo[0], lo[1]]])
+
+
+def _r_region_outlines(model: Any) -> list[np.ndarray]:
+    """Outlines of the superellipse and box r-regions in the plane of r (planar r only)."""
+    out = []
+    for reg in model.spec.reaching:
+        kind = type(reg).__name__
+        if kind == "SuperellipseRegion":
+            out.append(_superellipse(reg.center, reg.semi_axes, reg.order))
+        elif kind == "BoxRegion":
+            out.append(_densify(_box(np.asarray(reg.lower, float), np.asarray(reg.upper, float))))
+    return out
+
+
+def r_region_curves(model: Any) -> list[tuple[str, np.ndarray, dict]]:
+    """Curves in the plane of r (a planar ``cartesian`` or ``image`` r): the r-region boundaries
+    (Eqs. 15, 18-19) and the x-regions of feature point 1 mapped into that plane
+    (:func:`x_to_r_plane`): ``f_E = 0`` and its reference region, every ``f_I = 0`` and its
+    reference region. Same format as :func:`region_curves`; empty for a joint r."""
+    if model.spec.r.kind == "joint":
+        return []
+    out: list[tuple[str, np.ndarray, dict]] = []
+    for i, pts in enumerate(_r_region_outlines(model)):
+        out.append(("" if i else "r-region boundaries", pts,
+                    dict(color="tab:green", lw=3.0, alpha=0.45, zorder=1)))
+    back = x_to_r_plane(model)
+    if back is not None:
+        for label, pts, kw in region_curves(model, include_r=False, include_task=False):
+            out.append((label + (" (image in r)" if label else ""), back(pts), kw))
+    return out
+
+
+def region_curves(model: Any, q_ref: np.ndarray | None = None,
+                  x_d: np.ndarray | None = None, *, include_r: bool = True,
+                  include_task: bool = True) -> list[tuple[str, np.ndarray, dict]]:
+    """Curves of the regions of feature point 1 and of the r-regions, in the plane of x.
+
+    Parameters
+    ----------
+    model : Model
+        Uses ``model.spec`` (regions, task region, trajectory) and, for joint-space r-regions,
+        ``model.functions["kinematics"]``.
+    q_ref : array_like, optional
+        Joint values of the joints that are neither swept nor fixed (n > 2); default ``q0``.
+    x_d : array_like, optional
+        A desired position of feature point 1; when given, the task region ``f_T = 0``
+        (Eq. 27) around it is drawn too (it moves with ``x_d``, unlike the boundaries ``x_b``).
+
+    Returns
+    -------
+    list of (label, points (k, 2), matplotlib line keywords)
+        ``f_E = 0`` and its reference ``f_Er = 0`` (kappa), each internal region and its reference,
+        the box of the task boundary positions ``x_b`` (and ``f_T = 0`` around ``x_d``), and the
+        image of the r-region boundaries: for a joint band on joint j the tool positions with
+        ``q_j = center +- half_width`` while q1 (or the first other joint) sweeps ``[-pi, pi]``;
+        superellipse and box r-regions are mapped into the plane of x by :func:`r_to_x_plane`
+        (directly when r and x are the same Cartesian point, through the camera when x is its
+        image; expression regions are not drawn).
+    include_r, include_task : bool, optional
+        Draw the r-region boundaries / the task region (default both).
+    """
+    spec = model.spec
+    feat = spec.features[0]
+    out: list[tuple[str, np.ndarray, dict]] = []
+    ext = feat.external
+    out.append(("$f_E=0$", _superellipse(ext.center, ext.semi_axes, ext.order),
+                dict(color="tab:blue", lw=1.4)))
+    out.append((r"$f_{Er}=0$ ($\kappa_E$)",
+                _superellipse(ext.center, ext.semi_axes, ext.order, ext.kappa),
+                dict(color="tab:blue", lw=1.0, ls="--")))
+    for j, inn in enumerate(feat.internal):
+        lab = "" if j else "$f_I=0$"
+        out.append((lab, _superellipse(inn.center, inn.semi_axes, inn.order),
+                    dict(color="tab:red", lw=1.4)))
+        out.append(("" if j else r"$f_{Ir}=0$ ($\kappa_I$)",
+                    _superellipse(inn.center, inn.semi_axes, inn.order, inn.kappa),
+                    dict(color="tab:red", lw=1.0, ls="--")))
+    lo, up = np.asarray(feat.task.lower, float), np.asarray(feat.task.upper, float)
+    if lo.size >= 2 and include_task:
+        out.append(("task boundaries $x_b$", _box(lo, up), dict(color="tab:gray", lw=0.8, ls=":")))
+        if x_d is not None:
+            out.append((r"$f_T=0$ around $x_d(t_{end})$", _task_curve(x_d, lo, up),
+                        dict(color="tab:gray", lw=1.0, ls="-")))
+    if not include_r:
+        return out
+    q_ref = np.asarray(spec.simulation.q0 if q_ref is None else q_ref, dtype=float)
+    label = "r-region boundaries (image in x)"
+    style = dict(color="tab:green", lw=3.0, alpha=0.45, zorder=1)
+    first = True
+    for reg in spec.reaching:
+        if type(reg).__name__ == "JointRegion":
+            for sgn in (+1.0, -1.0):
+                val = reg.center + sgn * reg.half_width
+                pts = _tip_set(model, {reg.joint - 1: val}, q_ref)
+                if pts is not None:
+                    out.append((label if first else "", pts, dict(style)))
+                    first = False
+    to_x = r_to_x_plane(model)
+    if to_x is not None:
+        for pts in _r_region_outlines(model):
+            out.append((label if first else "", to_x(pts), dict(style)))
+            first = False
+    return out
+
+
+def _nominal_path(model: Any, result: Any) -> np.ndarray | None:
+    """One period of the unweighted trajectory x_c + x_v(t) (Eq. 48)."""
+    period = float(model.spec.features[0].trajectory.period)
+    des = model.functions.get("desired") if hasattr(model.functions, "get") else None
+    if des is not None:
+        try:
+            k = 721
+            ts = np.linspace(0.0, period, k).reshape(1, -1)
+            x = np.zeros((des.size1_in(0), 1))
+            outs = des.map(k)(x, ts)
+            i = des.name_out().index("x_d_nominal")
+            return np.asarray(outs[i], dtype=float)[:2].T
+        except Exception:  # fall back on the recorded samples
+            pass
+    xdn = getattr(result, "diagnostics", {}).get("x_d_nominal")
+    if xdn is None:
+        return None
+    sel = result.t >= result.t[-1] - period
+    return np.asarray(xdn)[sel][:, :2]
+
+
+def _unit_scale(units: str) -> tuple[float, str]:
+    """Factor and unit in which small errors of a variable in ``units`` are printed."""
+    return {"m": (1e3, "mm"), "rad": (1e3, "mrad"), "V": (1e3, "mV")}.get(units, (1.0, units))
+
+
+def _fmt_error(value: float, units: str) -> str:
+    f, u = _unit_scale(units)
+    return f"{value * f:.3g} {u}".rstrip()
+
+
+def _r_path(model: Any, q: np.ndarray) -> np.ndarray | None:
+    """r(q) at every sample, shape (N, nr), from ``model.functions["kinematics"]``."""
+    kin = model.functions.get("kinematics") if hasattr(model.functions, "get") else None
+    if kin is None or len(q) == 0:
+        return None
+    out = kin.map(len(q))(np.asarray(q, dtype=float).T)
+    return np.asarray(out[kin.name_out().index("r")], dtype=float).T
+
+
+def _transition_end(t: np.ndarray, flags: list[np.ndarray]) -> float:
+    """End of the window of panel (g): 1.5 times the last switch of any flag in the first quarter
+    of the run (at least 2 s, at most the whole run)."""
+    if t.size < 2:
+        return float(t[-1]) if t.size else 1.0
+    quarter = t <= t[0] + 0.25 * (t[-1] - t[0])
+    last = 0.0
+    for f in flags:
+        k = np.flatnonzero(np.diff(f.astype(int)) != 0)
+        k = k[quarter[1:][k]]
+        if k.size:
+            last = max(last, float(t[k[-1] + 1]))
+    return float(min(t[-1], max(2.0, 1.5 * last)))
+
+
+def plot_result(result: Any, model: Any, path_png: str, *, dpi: int = 110) -> str:
+    """Draw a :class:`~regfb_codegen.run.simulation.SimulationResult` into a PNG.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run to draw.
+    model : Model
+        The model it was run with (regions come from ``model.spec``).
+    path_png : str
+        Output file.
+    dpi : int, optional
+        Resolution.
+
+    Returns
+    -------
+    str
+        ``path_png``.
+
+    Notes
+    -----
+    The panels are listed in the module docstring. Errors are drawn in the units of x
+    (``spec.x.units``: m, rad or the camera's unit), with the spec's
+    ``simulation.checks.tracking_error_max_last_period`` as a horizontal line (1 mm for a
+    Cartesian x without that check).
+    """
+    # A bare Figure renders PNG with the Agg canvas and leaves pyplot's global state alone.
+    from matplotlib.figure import Figure
+
+    spec = model.spec
+    units = mathtext_text(spec.x.units or "")  # the spec's text, never mathtext
+    ulab = f" [{units}]" if units else ""
+    r_panel = _separate_r_plane(model)
+    fig = Figure(figsize=(13.0, 12.0 if r_panel else 11.0), layout="constrained")
+    gs = fig.add_gridspec(3, 3, width_ratios=[1.25, 1.0, 1.0])
+    ax_path = fig.add_subplot(gs[0, 0] if r_panel else gs[0:2, 0])
+    ax_rpath = fig.add_subplot(gs[1, 0]) if r_panel else None
+    ax_err = fig.add_subplot(gs[0, 1])
+    ax_q = fig.add_subplot(gs[0, 2])
+    ax_tau = fig.add_subplot(gs[1, 1])
+    ax_V = fig.add_subplot(gs[1, 2])
+    ax_act = fig.add_subplot(gs[2, 0:2])
+    ax_zoom = fig.add_subplot(gs[2, 2])
+
+    ok = _Drawable()
+    t = np.asarray(result.t, dtype=float)
+    d = result.diagnostics
+    x = ok(np.asarray(d["x"], dtype=float).reshape(t.size, -1))
+    x_d = ok(np.asarray(d["x_d"], dtype=float).reshape(t.size, -1))
+    q = ok(result.q)
+    tau = ok(result.tau)
+    met = result.metrics or {}
+    image = spec.x.kind == "image"
+
+    # (a) path in the plane of x with the regions
+    x_d_end = x_d[-1, :2] if t.size else None
+    q_first = result.q[0] if len(result.q) and np.all(np.isfinite(q[0])) else None
+    for label, pts, kw in region_curves(model, q_first, x_d_end):
+        ax_path.plot(pts[:, 0], pts[:, 1], label=label or None, **{"zorder": 2, **kw})
+    nom = _nominal_path(model, result)
+    if nom is not None:
+        ax_path.plot(nom[:, 0], nom[:, 1], color="black", lw=0.9, ls="--",
+                     label="nominal trajectory (48)")
+    ax_path.plot(x[:, 0], x[:, 1], color="tab:orange", lw=1.3,
+                 label="image path" if image else "tip path")
+    if t.size:
+        ax_path.plot(*x[0, :2], "o", color="tab:green", ms=7, label="start")
+        ax_path.plot(*x[-1, :2], "s", color="tab:purple", ms=7, label="end")
+    ax_path.set_aspect("equal", adjustable="datalim")
+    ax_path.set_xlabel(f"$x_1${ulab}")
+    ax_path.set_ylabel(f"$x_2${ulab}")
+    ax_path.set_title("(a) image path and regions" if image else "(a) path of the tool and regions")
+    ax_path.grid(True, lw=0.3)
+    ax_path.legend(loc="best", fontsize=7, framealpha=0.85)
+
+    # (a') path of r in its own plane, r-regions and the x-regions seen there
+    if ax_rpath is not None:
+        r_units = mathtext_text(spec.r.units or "")
+        for label, pts, kw in r_region_curves(model):
+            ax_rpath.plot(pts[:, 0], pts[:, 1], label=label or None, **{"zorder": 2, **kw})
+        rp = _r_path(model, np.nan_to_num(q, nan=0.0))
+        if rp is not None:
+            rp = ok(rp)
+            rp[np.isnan(q).any(axis=1)] = np.nan
+            ax_rpath.plot(rp[:, 0], rp[:, 1], color="tab:orange", lw=1.3, label="path of r")
+            ax_rpath.plot(*rp[0, :2], "o", color="tab:green", ms=7)
+            ax_rpath.plot(*rp[-1, :2], "s", color="tab:purple", ms=7)
+        ax_rpath.set_aspect("equal", adjustable="datalim")
+        ax_rpath.set_xlabel(f"$r_1$ [{r_units}]" if r_units else "$r_1$")
+        ax_rpath.set_ylabel(f"$r_2$ [{r_units}]" if r_units else "$r_2$")
+        ax_rpath.set_title("(a') path of r, r-regions and x-regions in the plane of r")
+        ax_rpath.grid(True, lw=0.3)
+        ax_rpath.legend(loc="best", fontsize=7, framealpha=0.85)
+
+    # (b) tracking error, in the units of x
+    err = ok(np.linalg.norm(x - x_d, axis=1))
+    ax_err.semilogy(t, np.maximum(err, 1e-16), color="tab:orange", label=r"$|x - x_d|$ (49)")
+    if "x_d_nominal" in d:
+        xdn = ok(np.asarray(d["x_d_nominal"], dtype=float).reshape(t.size, -1))
+        ax_err.semilogy(t, np.maximum(np.linalg.norm(x - xdn, axis=1), 1e-16), color="gray",
+                        lw=0.8, ls="--", label=r"$|x - x_{d,nom}|$ (48)")
+    bound = dict(getattr(spec.simulation, "checks", ()) or ()).get(
+        "tracking_error_max_last_period")
+    if bound is not None:
+        ax_err.axhline(bound, color="k", lw=0.6, ls=":", label=f"check {_fmt_error(bound, units)}")
+    elif units == "m":
+        ax_err.axhline(1e-3, color="k", lw=0.6, ls=":", label="1 mm")
+    ax_err.set_title("(b) tracking error")
+    ax_err.set_xlabel("t [s]")
+    ax_err.set_ylabel(ulab.strip() or "[units of x]")
+    ax_err.grid(True, which="both", lw=0.3)
+    ax_err.legend(fontsize=7)
+
+    # (c) joint angles
+    for j in range(q.shape[1]):
+        ax_q.plot(t, q[:, j], label=f"$q_{j + 1}$")
+    ax_q.set_title("(c) joint angles")
+    ax_q.set_xlabel("t [s]")
+    ax_q.set_ylabel("[rad]")
+    ax_q.grid(True, lw=0.3)
+    ax_q.legend(fontsize=7)
+
+    # (d) torques
+    for j in range(tau.shape[1]):
+        if result.mode == "sampled":
+            ax_tau.step(t, tau[:, j], where="post", label=rf"$\tau_{j + 1}$")
+        else:
+            ax_tau.plot(t, tau[:, j], label=rf"$\tau_{j + 1}$")
+    ax_tau.set_title("(d) joint torques")
+    ax_tau.set_xlabel("t [s]")
+    ax_tau.set_ylabel("[N m]")
+    ax_tau.grid(True, lw=0.3)
+    ax_tau.legend(fontsize=7)
+
+    # (e) Lyapunov function
+    V = ok(np.asarray(d["V"], dtype=float).reshape(-1))
+    if np.all(V[np.isfinite(V)] > 0):
+        ax_V.semilogy(t, V, color="tab:blue")
+    else:
+        ax_V.plot(t, V, color="tab:blue")
+    ax_V.set_title(f"(e) V(t) (58); max relative rise {met.get('lyapunov_max_increase', 0):.2g}")
+    ax_V.set_xlabel("t [s]")
+    ax_V.grid(True, which="both", lw=0.3)
+
+    # (f) active feedback, visibility and weight factor; (g) the same over the transition
+    r_act = np.asarray(d["r_active"], dtype=float).reshape(-1) > 0.5
+    x_act = np.asarray(d.get("x_active", np.zeros_like(t)), dtype=float).reshape(-1) > 0.5
+    vis = (np.asarray(d["visible"], dtype=float).reshape(t.size, -1)[:, 0] > 0.5
+           if "visible" in d else None)
+    w = ok(np.asarray(d.get("w", np.ones_like(t)), dtype=float).reshape(t.size, -1))
+    tl = met.get("time_left_r_region")
+    t_zoom = _transition_end(t, [r_act, x_act] + ([vis] if vis is not None else []))
+    for ax, sel, title in ((ax_act, slice(None), "(f) active feedback and weight factor w(t)"),
+                           (ax_zoom, t <= t_zoom, f"(g) the transition, t <= {t_zoom:.3g} s")):
+        tt = t[sel]
+        ax.fill_between(tt, 1.05, 1.45, where=r_act[sel], step="post", color="tab:green",
+                        alpha=0.6, lw=0, label="r-feedback active")
+        ax.fill_between(tt, 1.55, 1.95, where=x_act[sel], step="post", color="tab:blue",
+                        alpha=0.6, lw=0, label="x-feedback active")
+        ticks, names, top = [0, 0.5, 1, 1.25, 1.75], ["0", "0.5", "1", "r", "x"], 2.05
+        if vis is not None:
+            ax.fill_between(tt, 2.05, 2.45, where=vis[sel], step="post", color="tab:purple",
+                            alpha=0.5, lw=0, label="feature 1 visible (sensor)")
+            ticks, names, top = [*ticks, 2.25], [*names, "visible"], 2.55
+        for i in range(w.shape[1]):
+            ax.plot(tt, w[sel, i], color="black", lw=1.0, label="w (A.1)" if i == 0 else None)
+        if tl is not None and (ax is ax_act or tl <= t_zoom):
+            ax.axvline(tl, color="tab:green", lw=0.8, ls="--",
+                       label=f"left r-region, t = {tl:.3f} s")
+        ax.set_ylim(-0.05, top)
+        ax.set_yticks(ticks, names)
+        ax.set_xlabel("t [s]")
+        ax.set_title(title)
+        ax.grid(True, lw=0.3)
+    ax_act.legend(fontsize=7, loc="center right", ncol=2)
+
+    name = getattr(result, "spec_name", "") or getattr(spec, "name", "")
+    te = met.get("tracking_error_max_last_period")
+    sub = f"{name}: backend {result.backend}, {result.mode}"
+    if te is not None and np.isfinite(te):
+        sub += f"; max |x - x_d| over the last period {_fmt_error(te, units)}"
+    failed = bool(met.get("diverged")) or met.get("success") is False
+    if failed:
+        word = "DIVERGED" if met.get("diverged") else "STOPPED EARLY"
+        sub += f"\n{word}: {met.get('message', '')}"
+        if t.size:
+            for ax in (ax_err, ax_q, ax_tau, ax_V, ax_act):
+                ax.axvline(float(t[-1]), color="red", lw=1.0, ls="--")
+    if ok.hidden:
+        sub += (f"\n{ok.hidden} value(s) not finite or beyond {PLOT_MAX:g} in magnitude are not "
+                "drawn")
+    fig.suptitle(sub, color="red" if failed or ok.hidden else "black")
+    fig.savefig(path_png, dpi=dpi, metadata={"Software": None})
+    return path_png
