@@ -368,7 +368,7 @@ def test_subprocess_bad_argument():
 
 
 def test_subprocess_internal_error():
-    code = ("import sys, regfb_codegen.spec as s\n"
+    code = ("import sys, regfb_codegen.load as s\n"
             "def boom(*a, **k):\n    return [][1]\n"
             "s.load_spec = boom\n"
             "from regfb_codegen.cli import main\nsys.exit(main(sys.argv[1:]))\n")
@@ -559,7 +559,7 @@ def test_numpy_reference_is_a_package_module():
     import regfb_codegen
     from regfb_codegen.tools.bench import REFERENCE_PATH, _load_reference
 
-    assert REFERENCE_PATH.parent == Path(regfb_codegen.__file__).parent
+    assert REFERENCE_PATH == Path(regfb_codegen.__file__).parent / "checks" / "numpy_reference.py"
     ref, why = _load_reference(SPEC)
     assert ref is not None, why
 
@@ -584,7 +584,7 @@ def test_wheel_install_finds_the_numpy_reference(tmp_path):
             "Could not find a version" in p.stderr or "network" in p.stderr.lower()):
         pytest.skip("the build backend (setuptools>=77) cannot be fetched: no index reachable")
     assert p.returncode == 0, p.stderr
-    assert (target / "regfb_codegen" / "numpy_reference.py").is_file()
+    assert (target / "regfb_codegen" / "checks" / "numpy_reference.py").is_file()
     code = ("import sys, regfb_codegen\n"
             "from regfb_codegen.tools.bench import REFERENCE_PATH, _load_reference\n"
             "assert regfb_codegen.__file__.startswith(sys.argv[1]), regfb_codegen.__file__\n"
@@ -595,4 +595,4 @@ def test_wheel_install_finds_the_numpy_reference(tmp_path):
     p = subprocess.run([sys.executable, "-c", code, str(target), str(SPEC)], capture_output=True,
                        text=True, cwd=tmp_path, env=env, timeout=600)
     assert p.returncode == 0, p.stderr
-    assert p.stdout.strip() == str(target / "regfb_codegen" / "numpy_reference.py")
+    assert p.stdout.strip() == str(target / "regfb_codegen" / "checks" / "numpy_reference.py")
