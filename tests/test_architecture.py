@@ -28,7 +28,6 @@ EXCEPTIONS: dict[tuple[str, str], str] = {
     ("class", "regfb_codegen/emit/codegen.py:_Renderer"): "not split yet",
     ("class", "regfb_codegen/load/loader.py:_Builder"): "not split yet",
     ("function", "regfb_codegen/checks/analyze.py:analyze"): "not split yet",
-    ("function", "regfb_codegen/model/build.py:build"): "not split yet",
     ("function", "regfb_codegen/run/simulation.py:compute_metrics"): "not split yet",
     ("function", "regfb_codegen/run/simulation.py:simulate"): "not split yet",
     ("function", "regfb_codegen/symbolic/matching.py:resolve_match"): "not split yet",
