@@ -143,17 +143,21 @@ def test_theory_names_existing_public_functions():
     named = 0
     for text, target in _links(THEORY):
         dest = (THEORY.parent / target.partition("#")[0]).resolve()
-        if dest.parent != ROOT / "regfb_codegen" or dest.suffix != ".py":
+        if ROOT / "regfb_codegen" not in dest.parents or dest.suffix != ".py":
             continue
         m = re.fullmatch(r"`(\w+)\.(\w+)`", text)
-        if m is None:  # a link to a module file without a function name
-            assert re.fullmatch(r"`(regfb_codegen/)?\w+\.py`", text), f"[{text}]({target})"
+        if m is None:  # a link to a module file or a folder without a function name
+            assert re.fullmatch(r"`(regfb_codegen/)?[\w/]+(\.py|/)`", text), f"[{text}]({target})"
             continue
         module, name = m.groups()
-        assert module == dest.stem, f"[{text}]({target}): {module} is not {dest.name}"
-        mod = importlib.import_module(f"regfb_codegen.{module}")
-        assert hasattr(mod, name), f"regfb_codegen.{module} has no {name}"
-        assert name in getattr(mod, "__all__", ()), f"regfb_codegen.{module}.{name} is not public"
+        parts = dest.relative_to(ROOT).with_suffix("").parts
+        if parts[-1] == "__init__":  # a package: named by its folder
+            parts = parts[:-1]
+        assert module == parts[-1], f"[{text}]({target}): {module} is not {dest.name}"
+        dotted = ".".join(parts)
+        mod = importlib.import_module(dotted)
+        assert hasattr(mod, name), f"{dotted} has no {name}"
+        assert name in getattr(mod, "__all__", ()), f"{dotted}.{name} is not public"
         named += 1
     assert named >= 25
 
