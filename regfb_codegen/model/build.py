@@ -6,7 +6,7 @@ returns a :class:`~regfb_codegen.model.Model` of named CasADi SX functions, buil
 equation to its step). Quantities are built with respect to task-space symbols (``x``, ``x_d``,
 ``r``) first, wrapped in named functions, and then composed with the kinematics ``x(q)``,
 ``r(q)`` or with measurements. Where regfb departs from the paper (the guarded pseudo-inverse of
-Remark 6, visibility, ``q̈_r`` by one directional derivative) the step says so.
+Remark 6, visibility, ``qdd_r`` by one directional derivative) the step says so.
 """
 
 from __future__ import annotations

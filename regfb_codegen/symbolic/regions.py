@@ -141,7 +141,7 @@ def _smooth_step(f: ca.SX, kappa: float, order: int) -> ca.SX:
     boundary) and the polynomial of (A.2)/(A.3) in between (even power: ``(a-b)^4 = (b-a)^4``).
     Dividing before the last power makes the value at ``f >= 0`` exactly 1 in floating point
     (``c0^4 / c0^4``), so ``w`` is exactly 0 outside the weight region; the guard of Eq. (53)
-    in :mod:`regfb_codegen.model.build` relies on it.
+    in :mod:`regfb_codegen.model.law.reference` relies on it.
     """
     c4 = (kappa**order - 1.0) ** 4
     u = ca.fmin(0, f)

@@ -11,10 +11,13 @@ frozen dataclass of its expressions and named CasADi functions (equations: ``doc
 - :mod:`~regfb_codegen.model.law.kinematics`: ``x(q)``, ``r(q)`` and their Jacobians, (3)-(6);
 - :mod:`~regfb_codegen.model.law.task`: the feature-point blocks of ``x`` and ``x_d``;
 - :mod:`~regfb_codegen.model.law.potentials`: ``P_R``, ``P_D`` and the regional errors, (28)-(46);
-- :mod:`~regfb_codegen.model.law.desired`: the weight (A.1)-(A.3), ``x_d``, ``A``, ``xd_f``, (48)-(52);
+- :mod:`~regfb_codegen.model.law.desired`: the weight (A.1)-(A.3); ``x_d``, ``A``, ``xd_f``
+  (48)-(52);
 - :mod:`~regfb_codegen.model.law.visibility`: the same with a visibility flag per feature point;
-- :mod:`~regfb_codegen.model.law.reference`: the pieces of ``q̇_r`` (53), with the guarded ``J_x^+``;
-- :mod:`~regfb_codegen.model.law.law`: ``q̇_r``, ``q̈_r``, ``s`` (53), ``tau`` (54), ``dθ̂/dt`` (55);
+- :mod:`~regfb_codegen.model.law.reference`: the pieces of ``qd_r`` (53), with the guarded
+  ``J_x^+``;
+- :mod:`~regfb_codegen.model.law.law`: ``qd_r``, ``qdd_r``, ``s`` (53), ``tau`` (54),
+  ``dtheta_hat/dt`` (55);
 - :mod:`~regfb_codegen.model.law.variants`: the law on the model's prediction and on
   measurements, with fixed or runtime gains (the ``controller*`` and ``q*_ref`` functions);
 - :mod:`~regfb_codegen.model.law.lyapunov`: ``V`` (58) and the right side of (59);

@@ -87,7 +87,7 @@ class DesiredTerms:
 
 def desired_terms(features: Sequence[Feature], blocks: FeatureBlocks, x: ca.SX,
                   traj: Trajectory, w: ca.SX, dw_dx: ca.SX) -> DesiredTerms:
-    """``x_d`` (49), the nominal ``x_d`` (48), ``A`` and ``xd_f`` of (51)-(52) for a weight ``w(x)``.
+    """``x_d`` (49), the nominal ``x_d`` (48), ``A`` and ``xd_f`` of (51)-(52) for a weight w(x).
 
     Block i of ``A`` is the rank-one product ``u_i (dw_i/dx_i)^T`` with
     ``u_i = x_vi * (x_bi - x_i) / (x_bi - x_di)`` (elementwise), the ratio of (50) with the

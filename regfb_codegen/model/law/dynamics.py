@@ -59,10 +59,10 @@ class RobotDynamics:
 def robot_dynamics(spec: Spec, dh_formulation: str | None = None) -> RobotDynamics:
     """Dynamics (1), regressor (2) in base parameters, and the ``plant`` forward dynamics.
 
-    A planar chain has the Lagrangian dynamics of :func:`~regfb_codegen.symbolic.robot.planar_dynamics`,
-    a DH chain the Newton-Euler ones of :func:`~regfb_codegen.symbolic.robot.dh_dynamics`; the
-    regressor keeps the base parameters of :func:`~regfb_codegen.symbolic.robot.base_parameters`
-    (docs/theory.md, deviation 6). For a DH chain the plant's ``C(q, qd) qd + g`` is the
+    A planar chain has the Lagrangian dynamics of
+    :func:`~regfb_codegen.symbolic.robot.planar_dynamics`, a DH chain the Newton-Euler ones of
+    :func:`~regfb_codegen.symbolic.robot.dh_dynamics`; the regressor keeps the base parameters
+    of :func:`~regfb_codegen.symbolic.robot.base_parameters` (docs/theory.md, deviation 6). For a DH chain the plant's ``C(q, qd) qd + g`` is the
     Newton-Euler expression at ``qd_r = qd``, ``qdd_r = 0`` (one recursion) and ``M`` is inverted
     by ``ca.solve`` beyond 3 joints; elsewhere ``M`` by the adjugate.
 

@@ -1,8 +1,8 @@
 """The control law and the adaptation law, Eqs. (53)-(55), for given gains.
 
-``s = qd - q̇_r`` and ``q̇_r`` (53), ``q̈_r`` (its directional derivative along the motion;
-docs/theory.md, deviation 3), ``tau`` (54) and ``dθ̂/dt`` (55), in the law's symbols: ``x`` and
-``r`` are still free (the prediction ``x(q)``, ``r(q)`` or a measurement is substituted by
+``s = qd - qd_r`` and ``qd_r`` (53), ``qdd_r`` (its directional derivative along the motion;
+docs/theory.md, deviation 3), ``tau`` (54) and ``dtheta_hat/dt`` (55), in the law's symbols:
+``x`` and ``r`` are still free (the prediction ``x(q)``, ``r(q)`` or a measurement is substituted by
 :mod:`~regfb_codegen.model.law.variants`). The gains are numbers or, for the tunable
 controller, entries of the runtime gain vector.
 """
@@ -10,7 +10,6 @@ controller, entries of the runtime gain vector.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import casadi as ca
 
@@ -72,7 +71,8 @@ class Law:
 
 
 def law(sym: Symbols, kin: Kinematics, vis: Visible, ref: Reference, robot: RobotDynamics,
-        k_p: Any, alpha_x: Any, alpha_r: Any, K_s: Any, L_d: Any) -> Law:
+        k_p: float | ca.SX, alpha_x: float | ca.SX, alpha_r: float | ca.SX,
+        K_s: ca.DM | ca.SX, L_d: ca.DM | ca.SX) -> Law:
     """Eqs. (53)-(55) for given gains (numbers, or symbols for the tunable controller).
 
     ``tau = -B^T k_p v - K_s s + Y_d theta_hat`` (54) with ``B = I_n - J_x^+ A J_x`` and
@@ -88,7 +88,7 @@ def law(sym: Symbols, kin: Kinematics, vis: Visible, ref: Reference, robot: Robo
     vis : Visible
         ``xd_f``, Delta epsilon_x, Delta epsilon_r with visibility.
     ref : Reference
-        ``J_x^+``, ``B``, ``B^{-1}`` and the direction of ``q̈_r``.
+        ``J_x^+``, ``B``, ``B^{-1}`` and the direction of ``qdd_r``.
     robot : RobotDynamics
         The robot's dynamics and regressor.
     k_p, alpha_x, alpha_r : float or casadi.SX

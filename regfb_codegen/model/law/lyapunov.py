@@ -24,7 +24,7 @@ __all__ = ["Lyapunov", "lyapunov"]
 
 @dataclass(frozen=True)
 class Lyapunov:
-    """``V`` (58) and ``Vdot`` (59) in the law's symbols, and the predicted function ``lyapunov``."""
+    """``V`` (58) and ``Vdot`` (59) in the law's symbols; the predicted function ``lyapunov``."""
 
     V: ca.SX
     Vdot: ca.SX

@@ -52,7 +52,8 @@ def parameters(spec: Spec, robot: RobotDynamics) -> Parameters:
         If ``adaptation.theta0`` is a list of the wrong size.
     """
     K, p = robot.K, robot.p
-    std: Callable[[Any], np.ndarray] = dh_standard_parameters if robot.spatial else standard_parameters
+    std: Callable[[Any], np.ndarray] = (dh_standard_parameters if robot.spatial
+                                         else standard_parameters)
     pi_nom = std(spec.robot.links)
     pi_true = std(spec.simulation.plant)
     if spec.adaptation.theta0 is None:

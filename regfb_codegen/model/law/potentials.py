@@ -1,4 +1,4 @@
-"""The potentials and regional errors of the law, Eqs. (28)-(46), as functions of ``r``, ``x``, ``x_d``.
+"""The potentials and regional errors of the law, Eqs. (28)-(46), in ``r``, ``x`` and ``x_d``.
 
 ``P_R`` (32) and ``Delta epsilon_r`` (33) in ``r``; ``P_D`` (40), (46) and ``Delta epsilon_x`` (41)
 in ``x`` with ``x_d`` a separate symbol, so the gradient (41) treats ``x_d`` as given, as the paper
@@ -36,7 +36,8 @@ class Potentials:
     potential_x: ca.Function
 
 
-def potentials(spec: Spec, sym: Symbols, blocks: FeatureBlocks, gains: ControllerGains) -> Potentials:
+def potentials(spec: Spec, sym: Symbols, blocks: FeatureBlocks,
+               gains: ControllerGains) -> Potentials:
     """The reaching potential (28)-(33) and the desired potential (34)-(46) with their gradients.
 
     ``P_R`` and ``P_D`` include their factors ``k_p alpha_r`` and ``k_p alpha_x``; ``de_r`` and

@@ -1,6 +1,6 @@
-"""The pieces of the reference velocity, Eq. (53): ``J_x^+``, ``B = I_n - J_x^+ A J_x`` and ``B^{-1}``.
+"""The pieces of the reference velocity, Eq. (53): ``J_x^+``, ``B = I_n - J_x^+ A J_x``, ``B^{-1}``.
 
-``q̇_r = B^{-1} [J_x^+ xd_f - alpha_x J_x^T Delta epsilon_x - alpha_r J_r^T Delta epsilon_r]``
+``qd_r = B^{-1} [J_x^+ xd_f - alpha_x J_x^T Delta epsilon_x - alpha_r J_r^T Delta epsilon_r]``
 (53) is formed by :func:`regfb_codegen.model.law.law.law`, once per set of gains, from these.
 
 Deviation from the paper's formula at singular configurations (Remark 6; docs/theory.md,
@@ -38,8 +38,8 @@ class Reference:
     ``J_pinv``: the guarded ``J_x^+``; ``B``: ``I_n - J_x^+ A J_x``; ``B_inv``: its inverse;
     ``det_B``: ``det B`` for a DH chain (the product of the Sherman-Morrison blocks), ``None`` for
     a planar chain (:mod:`~regfb_codegen.model.law.diagnostics` forms it there); ``wrt`` and
-    ``direction``: the variables ``(q, x, r, t)`` of ``q̇_r`` and their rates along the motion,
-    ``(qd, J_x qd, J_r qd, 1)``, for ``q̈_r`` as one directional derivative.
+    ``direction``: the variables ``(q, x, r, t)`` of ``qd_r`` and their rates along the motion,
+    ``(qd, J_x qd, J_r qd, 1)``, for ``qdd_r`` as one directional derivative.
     """
 
     J_pinv: ca.SX
@@ -54,9 +54,10 @@ def reference_velocity(sym: Symbols, kin: Kinematics, blocks: FeatureBlocks, vis
                        robot: RobotDynamics) -> Reference:
     """``J_x^+`` with the guard of Remark 6 (module docstring), ``B`` and ``B^{-1}`` of Eq. (53).
 
-    A planar chain inverts ``B`` by the adjugate (:func:`~regfb_codegen.model.linalg.small_inverse`);
-    a DH chain by the Woodbury identity, ``B^{-1} = I_n + J_x^+ (I - A)^{-1} A J_x``, with
-    ``(I - A)^{-1}`` blockwise by Sherman-Morrison (exact, since ``A J_x J_x^+ = A``).
+    A planar chain inverts ``B`` by the adjugate
+    (:func:`~regfb_codegen.model.linalg.small_inverse`); a DH chain by the Woodbury identity,
+    ``B^{-1} = I_n + J_x^+ (I - A)^{-1} A J_x``, with ``(I - A)^{-1}`` blockwise by
+    Sherman-Morrison (exact, since ``A J_x J_x^+ = A``).
 
     Parameters
     ----------
@@ -74,7 +75,7 @@ def reference_velocity(sym: Symbols, kin: Kinematics, blocks: FeatureBlocks, vis
     Returns
     -------
     Reference
-        ``J_x^+``, ``B``, ``B^{-1}``, ``det B`` (DH chains) and the direction of ``q̈_r``.
+        ``J_x^+``, ``B``, ``B^{-1}``, ``det B`` (DH chains) and the direction of ``qdd_r``.
     """
     n = sym.q.shape[0]
     nx = sym.x.shape[0]

@@ -124,11 +124,12 @@ def substitution(spec: Spec, sym: Symbols, kin: Kinematics, des: Desired,
     """
     r_measured = spec.r.kind == "image"
     all_visible = ca.SX(ca.DM.ones(sym.visible.shape[0]))
-    inputs = [sym.q, sym.qd, sym.t, sym.theta_hat, sym.x, sym.visible] + ([sym.r] if r_measured else [])
+    inputs = [sym.q, sym.qd, sym.t, sym.theta_hat, sym.x, sym.visible]
+    inputs += [sym.r] if r_measured else []
     names = ["q", "qd", "t", "theta_hat", "x_meas", "visible"] + (["r_meas"] if r_measured else [])
     x_safe = ca.if_else(vis.per_axis > 0, sym.x, des.trajectory.x_c)
-    return Substitution(sym=sym, kin=kin, all_visible=all_visible, r_measured=r_measured, inputs=tuple(inputs),
-                        names=tuple(names), x_safe=x_safe)
+    return Substitution(sym=sym, kin=kin, all_visible=all_visible, r_measured=r_measured,
+                        inputs=tuple(inputs), names=tuple(names), x_safe=x_safe)
 
 
 @dataclass(frozen=True)
