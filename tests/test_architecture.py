@@ -24,7 +24,6 @@ LIMITS = {"module": 800, "class": 400, "function": 120}
 
 #: (kind, "path:qualified name" or "path" for modules) -> reason
 EXCEPTIONS: dict[tuple[str, str], str] = {
-    ("class", "regfb_codegen/checks/lint.py:_Lint"): "not split yet",
     ("class", "regfb_codegen/emit/codegen.py:_Renderer"): "not split yet",
     ("class", "regfb_codegen/load/loader.py:_Builder"): "not split yet",
     ("function", "regfb_codegen/checks/analyze.py:analyze"): "not split yet",
@@ -34,7 +33,6 @@ EXCEPTIONS: dict[tuple[str, str], str] = {
     ("function", "regfb_codegen/symbolic/matching.py:resolve_match"): "not split yet",
     ("function", "regfb_codegen/tools/bench.py:_bench_spec"): "not split yet",
     ("function", "regfb_codegen/tools/plotting.py:plot_result"): "not split yet",
-    ("module", "regfb_codegen/checks/lint.py"): "not split yet",
     ("module", "regfb_codegen/emit/codegen.py"): "not split yet",
     ("module", "regfb_codegen/emit/pyemit.py"): "not split yet",
     ("module", "regfb_codegen/load/loader.py"): "not split yet",
@@ -90,4 +88,6 @@ def test_the_import_contract_holds():
         pytest.fail("lint-imports (import-linter) is not installed: pip install '.[test]'")
     res = subprocess.run([exe, "--no-cache"], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stdout[-4000:] + res.stderr[-2000:]
-    assert "BROKEN" not in res.stdout and res.stdout.count("KEPT") == 3
+    declared = (ROOT / "pyproject.toml").read_text(encoding="utf-8").count(
+        "[[tool.importlinter.contracts]]")
+    assert "BROKEN" not in res.stdout and res.stdout.count("KEPT") == declared >= 3

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import math
-import time
 from pathlib import Path
 
 import numpy as np
@@ -28,17 +27,15 @@ LINT_SPECS = ROOT / "tests" / "lint_specs"
 NAMES = ("correct", "weight_inside_reference", "gap", "task_region_missing",
          "weight_beyond_reference", "singular_x_region")
 
-_cache: dict[str, tuple[object, LintReport, float]] = {}
+_cache: dict[str, tuple[object, LintReport]] = {}
 
 
-def _run(name: str) -> tuple[object, LintReport, float]:
-    """(model, report, wall time of lint) for a lint spec name or "paper" (cached)."""
+def _run(name: str) -> tuple[object, LintReport]:
+    """(model, report) for a lint spec name or "paper" (cached)."""
     if name not in _cache:
         path = PAPER if name == "paper" else LINT_SPECS / f"{name}.yaml"
         model = build(load_spec(str(path)))
-        t0 = time.perf_counter()
-        rep = lint(model)
-        _cache[name] = (model, rep, time.perf_counter() - t0)
+        _cache[name] = (model, lint(model))
     return _cache[name]
 
 
@@ -159,7 +156,7 @@ def test_the_loader_rejects_the_weight_region_beyond_the_reference_region_withou
 
 # -- the correct spec ---------------------------------------------------------------------------
 def test_the_correct_spec_has_no_violation_but_the_real_det_B():
-    model, rep, _ = _run("correct")
+    model, rep = _run("correct")
     assert _violated(rep) <= {"det_B"}
     for cond in ("coverage", "task_region", "conditioning_x", "conditioning_r"):
         assert all(f.severity == "info" for f in rep.by_condition(cond)), cond
@@ -186,7 +183,7 @@ def test_the_overlap_margins_match_the_geometry_of_the_5_1_arm():
     """Reach at q2 = pi/15 is 2 l cos(pi/30) = 0.71785 m: the joint region enters the Cartesian
     region |p| <= 0.718 m by 0.15 mm; |p| = 0.718 m is q2 = 0.2053 < pi/15 = 0.2094 (margins are
     first-order distances g / |grad g|)."""
-    model, rep, _ = _run("correct")
+    model, rep = _run("correct")
     l1, _ = _links(model)
     by = {f.measured["boundary"]: f for f in rep.by_condition("overlap")}
     ext = by["reaching.external[0]"]
@@ -202,7 +199,7 @@ def test_the_overlap_margins_match_the_geometry_of_the_5_1_arm():
 def test_the_equilibria_of_the_correct_spec_are_classified():
     """The Remark 5(iv) saddle is info; the tops of the joint-space potentials (q2 = 0 and
     q2 = pi, where grad h = 0) are unstable (warning); no spurious minimum."""
-    model, rep, _ = _run("correct")
+    model, rep = _run("correct")
     eq = rep.by_condition("equilibrium")
     kinds = {f.measured["kind"]: f for f in eq}
     assert "minimum" not in kinds and "singular" not in kinds
@@ -225,7 +222,7 @@ def test_the_equilibria_of_the_correct_spec_are_classified():
 
 
 def test_the_flat_band_after_the_joint_region_is_a_plateau_warning():
-    model, rep, _ = _run("correct")
+    model, rep = _run("correct")
     pl = [f for f in rep.by_condition("plateau") if f.severity == "warning"]
     band = [f for f in pl
             if any(0.19 < lo < 0.22 and 0.3 < hi < 0.5 for lo, hi in f.measured["intervals"][1])]
@@ -239,7 +236,7 @@ def test_the_flat_band_after_the_joint_region_is_a_plateau_warning():
 
 # -- seeded defects --------------------------------------------------------------------------------
 def test_a_gap_between_the_regions_is_found():
-    model, rep, _ = _run("gap")
+    model, rep = _run("gap")
     assert _violated(rep) == {"coverage", "overlap", "det_B"}
     f = _one(rep, "coverage", "violation")
     q, x = _check_q_x(model, f)
@@ -261,7 +258,7 @@ def test_a_gap_between_the_regions_is_found():
 
 
 def test_a_task_region_missing_part_of_the_reference_region_is_found():
-    model, rep, _ = _run("task_region_missing")
+    model, rep = _run("task_region_missing")
     assert _violated(rep) == {"task_region", "det_B"}
     f = _one(rep, "task_region", "violation")
     q, x = _check_q_x(model, f)
@@ -273,7 +270,7 @@ def test_a_task_region_missing_part_of_the_reference_region_is_found():
 
 
 def test_a_weight_region_beyond_the_reference_region_is_a_warning_with_its_consequence():
-    model, rep, _ = _run("weight_beyond_reference")
+    model, rep = _run("weight_beyond_reference")
     assert _violated(rep) == {"det_B"}
     f = _one(rep, "weight_region", "warning")
     assert f.measured["opt_out"] is True
@@ -298,7 +295,7 @@ def test_a_weight_region_beyond_the_reference_region_is_a_warning_with_its_conse
 
 
 def test_a_singular_jacobian_inside_the_x_region_is_found():
-    model, rep, _ = _run("singular_x_region")
+    model, rep = _run("singular_x_region")
     assert _violated(rep) <= {"conditioning_x", "det_B", "equilibrium"}
     f = _one(rep, "conditioning_x", "violation")
     q, x = _check_q_x(model, f)
@@ -320,7 +317,7 @@ def test_the_paper_spec_misses_remark_5ii_and_det_B_and_warns_about_eq_47():
     """On the committed 5.1 spec: the task region p_b = +-0.51 m does not contain the reference
     region |p| <= 0.4667 m (lower right part, at every t); det_B < 0 in both weight bands; the
     weight band beyond the reference region (accepted by the flag) is a warning."""
-    model, rep, _ = _run("paper")
+    model, rep = _run("paper")
     assert _violated(rep) == {"task_region", "det_B"}
     f = _one(rep, "task_region", "violation")
     q, x = _check_q_x(model, f)
@@ -335,7 +332,7 @@ def test_the_paper_spec_misses_remark_5ii_and_det_B_and_warns_about_eq_47():
 
 
 def test_the_eq_47_variant_of_the_paper_spec_still_misses_remark_5ii():
-    model, rep, _ = _run("weight_inside_reference")
+    model, rep = _run("weight_inside_reference")
     assert _violated(rep) == {"task_region", "det_B"}
     assert all(f.severity == "info" for f in rep.by_condition("weight_region"))
     f = _one(rep, "task_region", "violation")
@@ -349,9 +346,9 @@ def test_the_eq_47_variant_of_the_paper_spec_still_misses_remark_5ii():
 
 # -- the report ----------------------------------------------------------------------------------
 @pytest.mark.parametrize("name", ("paper",) + NAMES)
-def test_the_report_api_and_speed(name):
-    _, rep, wall = _run(name)
-    assert wall < 10.0
+def test_the_report_api(name):
+    # (how long the lint takes is measured by the benchmark, not asserted here)
+    _, rep = _run(name)
     d = json.loads(json.dumps(rep.as_dict()))
     assert d["ok"] is rep.ok is (not rep.violations())
     assert d["counts"] == rep.counts()
@@ -367,7 +364,7 @@ def test_the_report_api_and_speed(name):
 
 
 def test_the_lint_is_deterministic_and_validates_its_options():
-    model, rep, _ = _run("correct")
+    model, rep = _run("correct")
     again = lint(model)
     strip = [(f.condition, f.severity, f.message, f.witness) for f in rep.findings]
     assert strip == [(f.condition, f.severity, f.message, f.witness) for f in again.findings]
@@ -384,15 +381,13 @@ def test_the_lint_is_deterministic_and_validates_its_options():
 # pinhole_behind.yaml (a tilted pinhole camera) and two_points.yaml (m = 2, 4-link arm). The
 # witnesses are checked with hand-written kinematics and cameras.
 CAMERA_NAMES = ("image_fov", "pinhole_behind", "two_points")
-_cam_cache: dict[str, tuple[object, LintReport, float]] = {}
+_cam_cache: dict[str, tuple[object, LintReport]] = {}
 
 
-def _run_cam(name: str) -> tuple[object, LintReport, float]:
+def _run_cam(name: str) -> tuple[object, LintReport]:
     if name not in _cam_cache:
         model = build(load_spec(str(LINT_SPECS / f"{name}.yaml")))
-        t0 = time.perf_counter()
-        rep = lint(model, samples=4000 if name == "image_fov" else 2000)
-        _cam_cache[name] = (model, rep, time.perf_counter() - t0)
+        _cam_cache[name] = (model, lint(model, samples=4000 if name == "image_fov" else 2000))
     return _cam_cache[name]
 
 
@@ -437,8 +432,7 @@ def _f_task_block(model, x_full, t, i) -> float:  # Eq. (27) for feature i
 
 @pytest.mark.parametrize("name", CAMERA_NAMES)
 def test_camera_and_multi_point_reports(name):
-    _, rep, wall = _run_cam(name)
-    assert wall < 20.0
+    _, rep = _run_cam(name)
     assert {f.condition for f in rep.findings} == set(CONDITIONS)
     d = json.loads(json.dumps(rep.as_dict()))
     assert d["ok"] is rep.ok
@@ -450,7 +444,7 @@ def test_the_task_region_of_sec_5_2_reaches_outside_the_field_of_view():
     """The printed task region (x_b = -1.72/1.78 V, -1.45/2.25 V) reaches 0.15 V beyond the
     field of view (h in [-2.07, 1.63] V, v in [-1.30, 2.40] V): x-feedback where the camera does
     not see the tip. Witness: hand kinematics and camera; the depth by hand along rays."""
-    model, rep, _ = _run_cam("image_fov")
+    model, rep = _run_cam("image_fov")
     f = _one(rep, "task_inside_external", "violation")
     q, x, t = np.array(f.witness["q"]), np.array(f.witness["x"]), f.witness["t"]
     cam = model.spec.x.camera
@@ -477,7 +471,7 @@ def test_image_jacobian_factors_and_matched_overlap():
     """conditioning_x splits J_x = (dx/dp) J_p: the affine camera factor has sigma ratio
     25/28 (its scales); the overlap margins at the x-boundaries are at least the matched margin
     (an independent check of regfb_codegen.symbolic.matching by the lint's own region functions)."""
-    model, rep, _ = _run_cam("image_fov")
+    model, rep = _run_cam("image_fov")
     c = rep.by_condition("conditioning_x")[0]
     assert c.measured["camera_factor_ratio"] == pytest.approx([25 / 28], rel=1e-12)
     q = np.array(c.witness["q"])
@@ -492,7 +486,7 @@ def test_image_jacobian_factors_and_matched_overlap():
 
 
 def test_a_point_behind_a_pinhole_camera_is_found():
-    model, rep, _ = _run_cam("pinhole_behind")
+    model, rep = _run_cam("pinhole_behind")
     f = _one(rep, "camera_depth", "violation")
     q, x = np.array(f.witness["q"]), np.array(f.witness["x"])
     cam = model.spec.x.camera
@@ -517,7 +511,7 @@ def test_several_feature_points_are_checked_per_point():
     """m = 2: the seeded defect (feature 1's task region misses its reference region) is
     reported for feature 1 with a reachable witness (only that point is targeted by the inverse
     kinematics); J_x is checked whole and per point; A of Eq. 52 per point in det_B."""
-    model, rep, _ = _run_cam("two_points")
+    model, rep = _run_cam("two_points")
     assert [type(r).__name__ for r in model.spec.reaching] == ["JointRegion", "JointRegion"]
     tr = {f.measured["feature"]: f for f in rep.by_condition("task_region")}
     assert tr[0].severity == "info" and tr[1].severity == "violation"

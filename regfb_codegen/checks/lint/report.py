@@ -1,0 +1,221 @@
+"""The lint's result: findings, the report and its text and JSON forms.
+
+A :class:`Finding` is one result of one condition of the global-convergence theorem (the
+conditions are listed in :mod:`regfb_codegen.checks.lint`); a :class:`LintReport` holds every
+finding of one run, with the sampling that produced them. Also the small formatting helpers that
+the condition modules share for their messages and witnesses.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "CONDITIONS", "SEVERITIES", "Finding", "LintReport", "finding", "fmt_vec", "num", "witness",
+]
+
+SEVERITIES = ("violation", "warning", "info")
+CONDITIONS = (
+    "coverage",
+    "overlap",
+    "conditioning_x",
+    "conditioning_r",
+    "task_region",
+    "weight_region",
+    "det_B",
+    "equilibrium",
+    "plateau",
+    "task_inside_external",
+    "camera_depth",
+)
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One result of the lint: the condition, its severity, a message and a witness.
+
+    ``witness`` is ``{"q": [...] | None, "x": [...] | None, "t": float | None}`` (q is None when
+    an x-space witness is not reachable); ``measured`` holds the numbers behind the message.
+    """
+
+    condition: str
+    severity: str
+    message: str
+    witness: dict[str, Any]
+    measured: dict[str, Any] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        """The finding as plain JSON values (arrays as lists, non-finite floats as strings)."""
+        return {
+            "condition": self.condition,
+            "severity": self.severity,
+            "message": self.message,
+            "witness": _jsonable(self.witness),
+            "measured": _jsonable(self.measured),
+        }
+
+
+@dataclass
+class LintReport:
+    """All findings of one lint run; ``ok`` is false when any finding is a violation."""
+
+    spec: str
+    findings: list[Finding]
+    sampling: dict[str, Any]
+    elapsed: float
+
+    @property
+    def ok(self) -> bool:
+        """True when no finding is a violation (``regfb lint`` exits 0)."""
+        return not any(f.severity == "violation" for f in self.findings)
+
+    def by_condition(self, condition: str) -> list[Finding]:
+        """The findings of one condition, in the order they were found."""
+        return [f for f in self.findings if f.condition == condition]
+
+    def violations(self) -> list[Finding]:
+        """The findings of severity "violation"."""
+        return [f for f in self.findings if f.severity == "violation"]
+
+    def counts(self) -> dict[str, int]:
+        """The number of findings per severity (every severity present, maybe 0)."""
+        return {s: sum(f.severity == s for f in self.findings) for s in SEVERITIES}
+
+    def as_dict(self) -> dict[str, Any]:
+        """The report as plain JSON values (``regfb lint --json``)."""
+        return {
+            "spec": self.spec,
+            "ok": self.ok,
+            "counts": self.counts(),
+            "findings": [f.as_dict() for f in self.findings],
+            "sampling": _jsonable(self.sampling),
+            "elapsed_s": round(self.elapsed, 3),
+        }
+
+    def lines(self) -> list[str]:
+        """The report as text lines (``regfb lint``): the sampling, the findings by severity
+        with their witnesses, and a verdict line."""
+        s = self.sampling
+        out = [
+            f"lint {self.spec}: {s.get('joint_samples')} joint samples + "
+            f"{s.get('boundary_samples')} on region boundaries, {s.get('t_samples')} times "
+            f"per period, {s.get('equilibrium_starts')} equilibrium starts ({self.elapsed:.1f} s)",
+            "  joint window: " + ", ".join(
+                f"q{i + 1} in [{lo:.4g}, {hi:.4g}]" for i, (lo, hi) in enumerate(s["q_range"])
+            ),
+        ]
+        order = {sev: k for k, sev in enumerate(SEVERITIES)}
+        for f in sorted(self.findings, key=lambda f: order[f.severity]):
+            out.append(f"  {f.severity.upper():<9} {f.condition}: {f.message}")
+            if any(f.witness.get(k) is not None for k in ("q", "x", "t")):
+                out.append(f"            witness {_fmt_witness(f.witness)}")
+        c = self.counts()
+        verdict = "OK" if self.ok else "VIOLATIONS"
+        out.append(f"{verdict}: {c['violation']} violation(s), {c['warning']} warning(s), "
+                   f"{c['info']} info")
+        return out
+
+
+def _jsonable(v: Any) -> Any:
+    if isinstance(v, dict):
+        return {str(k): _jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_jsonable(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return _jsonable(v.tolist())
+    if isinstance(v, (np.floating, float)):
+        f = float(v)
+        return f if math.isfinite(f) else str(f)
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, np.bool_):
+        return bool(v)
+    return v
+
+
+def num(v: float) -> str:
+    """A number for a message: rounded to 12 digits (no ``-0``), then 4 significant digits.
+
+    Parameters
+    ----------
+    v : float
+        The number.
+
+    Returns
+    -------
+    str
+    """
+    return f"{round(float(v), 12) + 0.0:.4g}"
+
+
+def fmt_vec(v: Any) -> str:
+    """A vector for a message, ``[a, b, ...]`` with 6 significant digits (``None`` as such).
+
+    Parameters
+    ----------
+    v : sequence of float or None
+        The vector.
+
+    Returns
+    -------
+    str
+    """
+    if v is None:
+        return "None"
+    return "[" + ", ".join(f"{float(a):.6g}" for a in v) + "]"
+
+
+def _fmt_witness(w: dict[str, Any]) -> str:
+    parts = [f"q={fmt_vec(w.get('q'))}", f"x={fmt_vec(w.get('x'))}"]
+    if w.get("t") is not None:
+        parts.append(f"t={float(w['t']):.6g}")
+    return " ".join(parts)
+
+
+def witness(q: Any = None, x: Any = None, t: Any = None) -> dict[str, Any]:
+    """The witness of a finding, ``{"q", "x", "t"}`` as plain floats (None where not known).
+
+    Parameters
+    ----------
+    q, x : array_like, optional
+        The configuration and the task-space point.
+    t : float, optional
+        The time (for the conditions that depend on it).
+
+    Returns
+    -------
+    dict
+    """
+    return {
+        "q": None if q is None else [float(a) for a in np.ravel(q)],
+        "x": None if x is None else [float(a) for a in np.ravel(x)],
+        "t": None if t is None else float(t),
+    }
+
+
+def finding(condition: str, severity: str, message: str, witness: dict[str, Any],
+            **measured: Any) -> Finding:
+    """A :class:`Finding` with the numbers behind its message as keyword arguments.
+
+    Parameters
+    ----------
+    condition : str
+        One of :data:`CONDITIONS`.
+    severity : str
+        One of :data:`SEVERITIES`.
+    message : str
+        The finding in words.
+    witness : dict
+        From :func:`witness`.
+    **measured
+        The numbers behind the message (``Finding.measured``, in this order).
+
+    Returns
+    -------
+    Finding
+    """
+    return Finding(condition, severity, message, witness, measured)
