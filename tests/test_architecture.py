@@ -26,7 +26,6 @@ LIMITS = {"module": 800, "class": 400, "function": 120}
 EXCEPTIONS: dict[tuple[str, str], str] = {
     ("class", "regfb_codegen/checks/lint.py:_Lint"): "not split yet",
     ("class", "regfb_codegen/emit/codegen.py:_Renderer"): "not split yet",
-    ("class", "regfb_codegen/load/loader.py:_Builder"): "not split yet",
     ("function", "regfb_codegen/checks/analyze.py:analyze"): "not split yet",
     ("function", "regfb_codegen/model/build.py:build"): "not split yet",
     ("function", "regfb_codegen/run/simulation.py:compute_metrics"): "not split yet",
@@ -37,7 +36,6 @@ EXCEPTIONS: dict[tuple[str, str], str] = {
     ("module", "regfb_codegen/checks/lint.py"): "not split yet",
     ("module", "regfb_codegen/emit/codegen.py"): "not split yet",
     ("module", "regfb_codegen/emit/pyemit.py"): "not split yet",
-    ("module", "regfb_codegen/load/loader.py"): "not split yet",
     ("module", "regfb_codegen/run/simulation.py"): "not split yet",
     ("module", "regfb_codegen/tools/bench.py"): "not split yet",
 }

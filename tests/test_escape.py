@@ -63,7 +63,7 @@ from regfb_codegen.core.reserved import (
 from regfb_codegen.emit import codegen
 from regfb_codegen.emit.pyemit import _format_docstring
 from regfb_codegen.errors import ExpressionError, GenerationError, SpecError
-from regfb_codegen.load import loader as _spec_loader
+from regfb_codegen.load.sections import trajectory as _trajectory_section
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -209,7 +209,7 @@ def _few_trajectory_samples(monkeypatch):
     """The loader samples x_d(t) 2000 times per coordinate to check it stays in the task region;
     the base trajectory is the same in every case here, so 50 samples decide the same (and keep
     hundreds of loads fast)."""
-    monkeypatch.setattr(_spec_loader, "TRAJECTORY_SAMPLES", 50)
+    monkeypatch.setattr(_trajectory_section, "TRAJECTORY_SAMPLES", 50)
 
 #: field -> (key path, substitution into the base spec)
 FIELDS: dict[str, tuple[str, tuple[str, str]]] = {

@@ -1,0 +1,182 @@
+"""Section ``robot``: the nominal robot model (docs/spec.md, ``robot``).
+
+``kind: planar`` is a planar chain of revolute joints about z (Eqs. 1-2): each link has a
+length, a mass, a COM in the plane and an inertia about z. ``kind: dh`` is a spatial chain in
+standard Denavit-Hartenberg parameters, each link with a mass, a 3-D COM and a rigid-body
+inertia tensor, and an optional base pose. Sets ``state.n``, ``state.robot_kind`` and
+``state.robot_obj``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from regfb_codegen.core.limits import MAX_LINKS
+from regfb_codegen.load.checker import Checker
+from regfb_codegen.load.messages import fmt
+from regfb_codegen.load.state import LoadState
+from regfb_codegen.spec.types import DHLink, Link, Robot
+
+__all__ = ["KEY", "read", "inertial3", "pair"]
+
+#: The top-level key this module reads.
+KEY = "robot"
+
+
+def read(value: Any, chk: Checker, state: LoadState) -> Robot:
+    """Read ``robot``.
+
+    Parameters
+    ----------
+    value : Any
+        The plain YAML data under ``robot``.
+    chk : Checker
+        Locates and raises the errors.
+    state : LoadState
+        Receives ``n``, ``robot_kind`` and ``robot_obj``.
+
+    Returns
+    -------
+    Robot
+        The nominal robot.
+
+    Raises
+    ------
+    SpecError
+        For the first problem, located at its key.
+    """
+    c = chk
+    kind0 = value.get("kind") if isinstance(value, dict) else None
+    optional = ("base",) if kind0 == "dh" else ()
+    m = c.mapping(value, "robot", ("kind", "links", "gravity"), (*optional, "torque_limits"))
+    kind = c.choice(m["kind"], "robot.kind", ("planar", "dh"))
+    state.robot_kind = kind
+    links_raw = c.list_(m["links"], "robot.links", what="link mappings", min_length=1)
+    c.at_most("robot.links", len(links_raw), MAX_LINKS, "links")
+    if kind == "dh":
+        dh_links = tuple(_dh_link(chk, item, f"robot.links[{i}]")
+                         for i, item in enumerate(links_raw))
+        gravity = c.vector(m["gravity"], "robot.gravity", "gravity", length=3,
+                           why=" (x, y and z in the world frame)")
+        base: tuple[float, ...] = (0.0,) * 6
+        if "base" in m:
+            bm = c.mapping(m["base"], "robot.base", (), ("xyz", "rpy"),
+                           " (the pose of DH frame 0 in the world frame)")
+            xyz = (c.vector(bm["xyz"], "robot.base.xyz", "xyz", length=3,
+                            why=" (the origin of frame 0 in the world frame)")
+                   if "xyz" in bm else (0.0,) * 3)
+            rpy = (c.vector(bm["rpy"], "robot.base.rpy", "rpy", length=3,
+                            why=" (roll, pitch, yaw: R = Rz(yaw) Ry(pitch) Rx(roll))")
+                   if "rpy" in bm else (0.0,) * 3)
+            base = (*xyz, *rpy)
+        state.n = len(dh_links)
+        state.robot_obj = Robot(kind="dh", links=dh_links, gravity=gravity, base=base,
+                                torque_limits=_torque_limits(chk, state, m))
+        return state.robot_obj
+    links = []
+    for i, item in enumerate(links_raw):
+        p = f"robot.links[{i}]"
+        lm = c.mapping(item, p, ("length", "mass", "com", "inertia"), what=" (a link)")
+        links.append(
+            Link(
+                length=c.number(lm["length"], f"{p}.length", "length", gt=0),
+                mass=c.number(lm["mass"], f"{p}.mass", "mass", gt=0),
+                com=pair(chk, lm["com"], f"{p}.com", "com"),
+                inertia=c.number(lm["inertia"], f"{p}.inertia", "inertia", gt=0),
+            )
+        )
+    gravity = pair(chk, m["gravity"], "robot.gravity", "gravity")
+    state.n = len(links)
+    state.robot_obj = Robot(kind=kind, links=tuple(links),  # type: ignore[arg-type]
+                            gravity=gravity, torque_limits=_torque_limits(chk, state, m))
+    return state.robot_obj
+
+
+def _torque_limits(chk: Checker, state: LoadState, m: dict[str, Any]) -> tuple[float, ...] | None:
+    """``robot.torque_limits``: one actuator limit [N m] per joint, each > 0 (optional)."""
+    if "torque_limits" not in m:
+        return None
+    return chk.vector(m["torque_limits"], "robot.torque_limits", "torque_limits",
+                      length=state.n, gt=0,
+                      why=f" (one torque limit [N m] per joint: {state.n} joints)")
+
+
+def _dh_link(chk: Checker, value: Any, p: str) -> DHLink:
+    """One link of a DH chain: a, alpha, d, theta_offset, the joint type and its inertials."""
+    c = chk
+    lm = c.mapping(value, p, ("a", "alpha", "d", "mass", "com", "inertia"),
+                   ("theta_offset", "joint"), what=" (a DH link)")
+    joint: Any = c.choice(lm.get("joint", "revolute"), f"{p}.joint", ("revolute", "prismatic"))
+    mass, com, inertia = inertial3(chk, lm, p)
+    return DHLink(
+        a=c.number(lm["a"], f"{p}.a", "a"),
+        alpha=c.number(lm["alpha"], f"{p}.alpha", "alpha"),
+        d=c.number(lm["d"], f"{p}.d", "d"),
+        theta_offset=c.number(lm.get("theta_offset", 0.0), f"{p}.theta_offset",
+                              "theta_offset"),
+        joint=joint, mass=mass, com=com, inertia=inertia,
+    )
+
+
+def inertial3(chk: Checker, lm: dict[str, Any], p: str) -> tuple[
+        float, tuple[float, float, float], tuple[float, float, float, float, float, float]]:
+    """Mass, 3-D COM and the 6 inertia entries of a spatial link (or plant link).
+
+    Parameters
+    ----------
+    chk : Checker
+        Locates and raises the errors.
+    lm : dict
+        The link mapping (keys ``mass``, ``com``, ``inertia`` already checked present).
+    p : str
+        Its key path.
+
+    Returns
+    -------
+    tuple
+        ``(mass, (x, y, z), (Ixx, Iyy, Izz, Ixy, Ixz, Iyz))``, the tensor checked to be
+        positive definite and to satisfy the triangle inequalities of a rigid body.
+    """
+    c = chk
+    mass = c.number(lm["mass"], f"{p}.mass", "mass", gt=0)
+    v = c.vector(lm["com"], f"{p}.com", "com", length=3, why=" (x, y, z in the link frame)")
+    com = (v[0], v[1], v[2])
+    iv = c.vector(lm["inertia"], f"{p}.inertia", "inertia", length=6,
+                  why=" (Ixx, Iyy, Izz, Ixy, Ixz, Iyz about the centre of mass, link frame)")
+    ixx, iyy, izz, ixy, ixz, iyz = iv
+    ten = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+    eig = np.linalg.eigvalsh(ten)
+    tol = 1e-12 * max(1.0, float(np.abs(eig).max()))
+    if eig.min() <= 0 or eig[0] + eig[1] < eig[2] - tol:
+        raise c.error(
+            f"{p}.inertia",
+            "expected the inertia tensor of a rigid body (positive definite, principal "
+            "moments satisfying the triangle inequality), found principal moments "
+            + ", ".join(fmt(float(e)) for e in eig),
+        )
+    return mass, com, (ixx, iyy, izz, ixy, ixz, iyz)
+
+
+def pair(chk: Checker, value: Any, path: str, name: str) -> tuple[float, float]:
+    """A planar vector: two numbers, x and y in the plane.
+
+    Parameters
+    ----------
+    chk : Checker
+        Locates and raises the errors.
+    value : Any
+        The plain YAML data.
+    path : str
+        Its key path.
+    name : str
+        Its name in messages.
+
+    Returns
+    -------
+    tuple of float
+        ``(x, y)``.
+    """
+    v = chk.vector(value, path, name, length=2, why=" (x and y in the plane)")
+    return (v[0], v[1])
