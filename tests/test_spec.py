@@ -516,7 +516,7 @@ def test_casadi_types() -> None:
 
 
 def test_no_eval_in_expr_module() -> None:
-    source = (ROOT / "regfb_codegen" / "expr.py").read_text(encoding="utf-8")
+    source = (ROOT / "regfb_codegen" / "core" / "expr.py").read_text(encoding="utf-8")
     assert not re.search(r"\b(eval|exec|compile)\s*\(", source)
 
 
