@@ -233,6 +233,7 @@ class ExpressionRegion:
     expression: str
 
 
+#: A reaching region in r (``regions.reaching``), where r-feedback acts: Eqs. (7)-(19).
 ReachingRegion = Union[JointRegion, SuperellipseRegion, BoxRegion, ExpressionRegion]  # noqa: UP007
 
 
