@@ -17,6 +17,12 @@ theme:
 hooks:
   - scripts/docs/mkdocs_hooks.py
 
+# Formulas (docs/theory.md): marked by pymdownx.arithmatex, typeset by the MathJax copy the
+# hook serves from assets/mathjax/ (no network needed to read the site).
+extra_javascript:
+  - assets/mathjax-config.js
+  - assets/mathjax/tex-chtml.js
+
 # Everything mkdocs can check is a warning, so --strict fails on it: a page of docs/ missing from
 # the nav, a link to nothing or to a missing heading.
 validation:

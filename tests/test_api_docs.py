@@ -121,3 +121,21 @@ def test_links_outside_docs_reach_a_copy_of_the_repository_file(site):
     for t in targets:
         rel = t[len("repository/"):]
         assert (site / t).read_bytes() == (ROOT / rel).read_bytes(), t
+
+
+def test_theory_formulas_are_typeset_by_the_sites_own_mathjax(site):
+    """Each display formula of docs/theory.md is a display block of its own (two formulas on
+    consecutive lines included), and the page loads MathJax from the site, not the network."""
+    source = (ROOT / "docs" / "theory.md").read_text(encoding="utf-8")
+    source = re.sub(r"```.*?```", "", source, flags=re.S)
+    displays = source.count("$$") // 2
+    assert displays >= 40
+    html = (site / "theory" / "index.html").read_text(encoding="utf-8")
+    assert len(re.findall(r'<div class="arithmatex">\\\[', html)) == displays
+    scripts = re.findall(r'<script src="([^"]+)"', html)
+    assert "../assets/mathjax/tex-chtml.js" in scripts
+    assert not [s for s in scripts if re.match(r"[a-z]+:|//", s)], scripts
+    for s in scripts:
+        assert (site / "theory" / s).resolve().is_file(), s
+    fonts = list((site / "assets" / "mathjax" / "output" / "chtml" / "fonts" / "woff-v2").glob("*.woff"))
+    assert len(fonts) > 10

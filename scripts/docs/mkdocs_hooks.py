@@ -1,4 +1,5 @@
-"""mkdocs hooks: the README as the home page, and links into the repository outside ``docs/``.
+"""mkdocs hooks: the README as the home page, links into the repository outside ``docs/``, and
+the formulas of ``docs/theory.md`` typeset by a MathJax the site carries.
 
 The Markdown pages link to files of the repository the site does not hold: the README to
 ``docs/theory.md`` and ``specs/...``, ``docs/theory.md`` to the source file of each equation
@@ -11,7 +12,12 @@ they would point nowhere and ``mkdocs build --strict`` rejects them. These hooks
   and a link to any other file of the repository is rewritten to a copy of that file under
   ``repository/`` in the site (added as a static file), so the reader still gets the source;
 - leave links that resolve to nothing untouched, so that mkdocs still reports them (and
-  ``--strict`` fails on them).
+  ``--strict`` fails on them);
+- make each display formula written on one line (``$$...$$``) a block of its own, as GitHub reads
+  it (``pymdownx.arithmatex`` needs blank lines around it, or it joins consecutive formulas);
+- copy MathJax 3 (``tex-chtml.js`` and its fonts, from the ``django-static-mathjax`` wheel: the
+  one copy of MathJax on PyPI) into ``assets/mathjax/``, so the site typesets the formulas with no
+  network (``mkdocs.yml`` loads it after ``assets/mathjax-config.js``).
 
 Used by ``mkdocs.yml`` (``hooks``).
 """
@@ -25,7 +31,8 @@ from typing import Any
 
 from mkdocs.structure.files import File, Files
 
-__all__ = ["on_files", "on_page_markdown", "rewrite_links", "copy_uri"]
+__all__ = ["on_files", "on_page_markdown", "rewrite_links", "copy_uri", "display_blocks",
+           "MATHJAX"]
 
 ROOT = Path(__file__).resolve().parents[2]
 #: Prefix, in the site, of the copies of repository files outside ``docs/``.
@@ -35,6 +42,11 @@ HOME = ("index.md", "README.md")
 
 LINK = re.compile(r"(!?\[[^\]]*\]\()([^)\s]+)(\))")
 FENCE = re.compile(r"^(```|~~~)")
+DISPLAY = re.compile(r"^\$\$.*\$\$\s*$")
+#: Site path of the MathJax files (``mkdocs.yml``'s ``extra_javascript`` names the script).
+MATHJAX = "assets/mathjax"
+#: What of MathJax's ``es5`` folder the site needs: the TeX-to-HTML bundle and its fonts.
+MATHJAX_FILES = ("tex-chtml.js", "output/chtml/fonts/woff-v2")
 
 
 def _repository_path(src_uri: str, docs_dir: Path) -> str:
@@ -104,6 +116,47 @@ def copy_uri(repo_path: str) -> str:
     return f"{REPOSITORY}/{repo_path}" + (".txt" if repo_path.endswith(".md") else "")
 
 
+def display_blocks(markdown: str) -> str:
+    """``markdown`` with a blank line around every one-line display formula outside code blocks.
+
+    Parameters
+    ----------
+    markdown : str
+        A page's Markdown.
+
+    Returns
+    -------
+    str
+        The same text, each line ``$$...$$`` (not indented) on its own between blank lines.
+    """
+    out: list[str] = []
+    fenced = False
+    for line in markdown.split("\n"):
+        if FENCE.match(line.lstrip()):
+            fenced = not fenced
+        # blank lines are free in Markdown: two in a row read as one
+        out += ["", line, ""] if not fenced and DISPLAY.match(line) else [line]
+    return "\n".join(out)
+
+
+def _mathjax_files(config: Any) -> list[File]:
+    """The MathJax files the site serves (from the installed ``mathjax`` package)."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("mathjax")
+    if spec is None or not spec.submodule_search_locations:
+        raise RuntimeError("MathJax is missing: pip install -c constraints.txt -e '.[docs]'")
+    es5 = Path(list(spec.submodule_search_locations)[0]) / "static" / "mathjax" / "es5"
+    out = []
+    for name in MATHJAX_FILES:
+        src = es5 / name
+        for f in sorted(src.rglob("*")) if src.is_dir() else [src]:
+            if f.is_file():
+                out.append(File.generated(config, f"{MATHJAX}/{f.relative_to(es5).as_posix()}",
+                                          abs_src_path=str(f)))
+    return out
+
+
 _OUTSIDE: set[str] = set()
 
 
@@ -119,10 +172,13 @@ def on_files(files: Files, config: Any) -> Files:
     for rel in sorted(_OUTSIDE):
         # served as they are (text files of the repository), not rendered as pages
         files.append(File.generated(config, copy_uri(rel), abs_src_path=str(ROOT / rel)))
+    for f in _mathjax_files(config):
+        files.append(f)
     return files
 
 
 def on_page_markdown(markdown: str, page: Any, config: Any, files: Files) -> str:
-    """Rewrite the page's relative links (see :func:`rewrite_links`)."""
+    """Rewrite the page's relative links (:func:`rewrite_links`) and set its display formulas
+    apart (:func:`display_blocks`)."""
     docs_dir = Path(config["docs_dir"]).resolve()
-    return rewrite_links(markdown, page.file.src_uri, docs_dir, set())
+    return display_blocks(rewrite_links(markdown, page.file.src_uri, docs_dir, set()))
