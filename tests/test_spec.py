@@ -598,3 +598,18 @@ def test_bad_names(tmp_path: Path, name: str, fragment: str) -> None:
     data.pop("codegen", None)
     err = _load_error(_write(tmp_path, data))
     assert err.key == "name" and fragment in err.message
+
+
+@pytest.mark.parametrize("bad", ["[1]", "{a: 1}", "3"])
+def test_camera_model_of_the_wrong_type_is_a_located_error(tmp_path, bad):
+    # a camera model that is not a name (a list or a mapping cannot even be looked up as a key)
+    src = (ROOT / "specs" / "paper_5_2_field_of_view.yaml").read_text(encoding="utf-8")
+    lines = src.splitlines(keepends=True)
+    assert lines[45].strip() == "model: affine"
+    lines[45] = lines[45].replace("model: affine", f"model: {bad}")
+    path = tmp_path / "bad_camera.yaml"
+    path.write_text("".join(lines), encoding="utf-8")
+    with pytest.raises(SpecError) as e:
+        load_spec(str(path))
+    assert e.value.key == "task.x.camera.model" and e.value.line == 46
+    assert "affine" in str(e.value) and "pinhole" in str(e.value)

@@ -147,7 +147,9 @@ def read_camera(chk: Checker, value: Any, p: str) -> Camera:
     model0: Any = value.get("model") if isinstance(value, dict) else None
     keys = {"affine": ("scale", "rotation", "offset"),
             "pinhole": ("focal", "principal", "position", "rpy")}
-    opt = keys.get(model0, keys["affine"] + keys["pinhole"]) + ("units",)
+    # a model that is not a string (a list, a mapping) is rejected by the choice check below
+    kind = model0 if isinstance(model0, str) else ""
+    opt = keys.get(kind, keys["affine"] + keys["pinhole"]) + ("units",)
     m = c.mapping(value, p, ("model",), opt, " (a camera model)")
     model: Any = c.choice(m["model"], f"{p}.model", ("affine", "pinhole"))
     units = c.text(m.get("units", "px" if model == "pinhole" else ""), f"{p}.units",
