@@ -28,7 +28,7 @@ import traceback
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from regfb_codegen._version import __version__
 from regfb_codegen.core.limits import (
@@ -60,7 +60,7 @@ _MAX_MESSAGE = 600
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:
+    def error(self, message: str) -> NoReturn:
         """One line on stderr (not argparse's usage block), exit status 2."""
         self.exit(EXIT_INPUT, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 

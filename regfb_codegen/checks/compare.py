@@ -22,6 +22,7 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike
 
 from regfb_codegen.model.model import Model
 from regfb_codegen.model.sampling import sample_inputs
@@ -136,7 +137,7 @@ def compare_with_symbolic(
 
 
 def central_difference(
-    f: Callable[[np.ndarray], Any], x0: Sequence[float], h: float = 1e-6, order: int = 2
+    f: Callable[[np.ndarray], Any], x0: ArrayLike, h: float = 1e-6, order: int = 2
 ) -> np.ndarray:
     """Central finite-difference Jacobian of ``f`` at ``x0`` (step ``h * max(1, |x_i|)``).
 
@@ -145,17 +146,17 @@ def central_difference(
     """
     if order not in (2, 4):
         raise ValueError(f"order must be 2 or 4, found {order}")
-    x0 = np.asarray(x0, dtype=float)
+    point = np.asarray(x0, dtype=float)
 
     def at(i: int, step: float) -> np.ndarray:
-        x = x0.copy()
+        x = point.copy()
         x[i] += step
         return np.ravel(np.asarray(f(x), dtype=float))
 
-    f0 = np.ravel(np.asarray(f(x0), dtype=float))
-    jac = np.zeros((f0.size, x0.size))
-    for i in range(x0.size):
-        hi = h * max(1.0, abs(x0[i]))
+    f0 = np.ravel(np.asarray(f(point), dtype=float))
+    jac = np.zeros((f0.size, point.size))
+    for i in range(point.size):
+        hi = h * max(1.0, abs(point[i]))
         if order == 2:
             jac[:, i] = (at(i, hi) - at(i, -hi)) / (2 * hi)
         else:

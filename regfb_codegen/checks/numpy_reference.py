@@ -33,11 +33,14 @@ Usage::
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any, TypedDict
 
 import numpy as np
 import sympy as sp
 import yaml
+from numpy.typing import ArrayLike
 
 __all__ = ["NumpyReference", "UnsupportedSpec", "COMPLEX_STEP"]
 
@@ -45,11 +48,42 @@ __all__ = ["NumpyReference", "UnsupportedSpec", "COMPLEX_STEP"]
 COMPLEX_STEP = 1e-30
 
 
+#: A real or complex number: the complex step runs every formula on complex inputs.
+Number = complex | np.number[Any]
+
+
 class UnsupportedSpec(ValueError):
     """The spec is not of the Sec. 5.1 kind this reference implements."""
 
 
-def _num(v) -> float:
+class _External(TypedDict):
+    """The external desired region (35): centre, semi-axes a, order, kappa_E, k_x and its
+    weight (A.2): semi-axes c and kappa_w."""
+
+    c: np.ndarray
+    a: np.ndarray
+    n: int
+    kappa: float
+    k: float
+    wc: np.ndarray
+    wk: float
+
+
+class _Internal(TypedDict):
+    """An internal desired region (38): centre, semi-axes b, order, kappa_I, k_x, k_c of (40)
+    and its weight (A.3): semi-axes d and kappa_w."""
+
+    c: np.ndarray
+    b: np.ndarray
+    n: int
+    kappa: float
+    k: float
+    kc: float
+    wd: np.ndarray
+    wk: float
+
+
+def _num(v: object) -> float:
     if isinstance(v, bool):
         raise UnsupportedSpec(f"not a number: {v!r}")
     if isinstance(v, (int, float)):
@@ -57,19 +91,19 @@ def _num(v) -> float:
     return float(sp.sympify(str(v)))
 
 
-def _neg(z):
+def _neg(z: Number) -> Number:
     """min(0, z), branch on the real part."""
     return z if z.real < 0 else 0.0 * z
 
 
-def _pos(z):
+def _pos(z: Number) -> Number:
     """max(0, z), branch on the real part."""
     return z if z.real > 0 else 0.0 * z
 
 
-def _ipow(z, k: int):
+def _ipow(z: Number, k: int) -> Number:
     """z**k by repeated multiplication (exact for complex z too)."""
-    out = 1.0
+    out: Number = 1.0
     for _ in range(k):
         out = out * z
     return out
@@ -108,7 +142,8 @@ class NumpyReference:
         self.N = int(d["potential"]["order"])
 
         reach = d["regions"]["reaching"]
-        self.reach = []  # (side, joint index, centre, half width, k_r)
+        # (side, joint index, centre, half width, k_r)
+        self.reach: list[tuple[str, int, float, float, float]] = []
         for side in ("external", "internal"):
             for reg in reach.get(side, []) or []:
                 if reg["kind"] != "joint":
@@ -120,12 +155,12 @@ class NumpyReference:
         if len(des["external"]) != 1:
             raise UnsupportedSpec("one feature point only")
         ext = des["external"][0]
-        self.ext = dict(c=np.array([_num(v) for v in ext["center"]]),
+        self.ext = _External(c=np.array([_num(v) for v in ext["center"]]),
                         a=np.array([_num(v) for v in ext["semi_axes"]]),
                         n=int(ext["order"]), kappa=_num(ext["kappa"]), k=_num(ext["k_x"]),
                         wc=np.array([_num(v) for v in ext["weight"]["semi_axes"]]),
                         wk=_num(ext["weight"]["kappa"]))
-        self.ints = [dict(c=np.array([_num(v) for v in r["center"]]),
+        self.ints = [_Internal(c=np.array([_num(v) for v in r["center"]]),
                           b=np.array([_num(v) for v in r["semi_axes"]]),
                           n=int(r["order"]), kappa=_num(r["kappa"]), k=_num(r["k_x"]),
                           kc=_num(r.get("k_c", 0.0)),
@@ -154,7 +189,7 @@ class NumpyReference:
             raise UnsupportedSpec("L_d must have 1 or 4 entries (4 base parameters)")
 
     # ---- base parameters ---------------------------------------------------------------------
-    def theta(self, links) -> np.ndarray:
+    def theta(self, links: Sequence[Mapping[str, Any]]) -> np.ndarray:
         """Base parameters ``[I_O1 + l1^2 m2, m2 c_x2, m2 c_y2, I_O2]`` of spec-style links
         (mappings with ``mass``, ``com``, ``inertia``)."""
         (m1, c1, i1), (m2, c2, i2) = ((_num(k["mass"]), [_num(v) for v in k["com"]],
@@ -164,7 +199,7 @@ class NumpyReference:
         return np.array([io1 + self.l1**2 * m2, m2 * c2[0], m2 * c2[1], io2])
 
     # ---- kinematics (3), (5) ---------------------------------------------------------------
-    def kinematics(self, q):
+    def kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         l1, l2 = self.l1, self.l2
         c1, s1 = np.cos(q[0]), np.sin(q[0])
         c12, s12 = np.cos(q[0] + q[1]), np.sin(q[0] + q[1])
@@ -173,7 +208,7 @@ class NumpyReference:
         return x, J
 
     # ---- Delta eps_r (33), joint bands (7), (8); J_r = I ---------------------------------------
-    def de_r(self, q):
+    def de_r(self, q: np.ndarray) -> np.ndarray:
         out = np.zeros(2, dtype=q.dtype)
         N = self.N
         for side, j, c, b, k in self.reach:
@@ -185,7 +220,7 @@ class NumpyReference:
         return out
 
     # ---- Delta eps_x (41) with (42)-(45), x_d fixed ----------------------------------------------
-    def de_x(self, x, x_d):
+    def de_x(self, x: np.ndarray, x_d: np.ndarray) -> np.ndarray:
         N = self.N
         # task potential (39), gradient (45)
         xb = np.array([self.lower[k] if x[k].real <= x_d[k].real else self.upper[k]
@@ -213,12 +248,12 @@ class NumpyReference:
             g = _neg(_ipow(u, N) - (1.0 / r["kappa"] ** r["n"] - 1.0) ** N)
             P_I.append(r["k"] / N**2 * _ipow(g, N))
             dP_I.append(r["k"] * _ipow(g, N - 1) * _ipow(u, N - 1) * dfIr)
-        prod = 1.0
+        prod: Number = 1.0
         for p in P_I:
             prod = prod * p
         grad = dP_i * prod
         for j, r in enumerate(self.ints):
-            others = 1.0
+            others: Number = 1.0
             for k, p in enumerate(P_I):
                 if k != j:
                     others = others * p
@@ -226,7 +261,7 @@ class NumpyReference:
         return grad
 
     # ---- weight factor (A.1)-(A.3) and its gradient ------------------------------------------
-    def weight(self, x):
+    def weight(self, x: np.ndarray) -> tuple[Number, np.ndarray]:
         e = self.ext
         f = np.sum(((x - e["c"]) / e["wc"]) ** e["n"]) - 1.0
         df = e["n"] * (x - e["c"]) ** (e["n"] - 1) / e["wc"] ** e["n"]
@@ -255,7 +290,8 @@ class NumpyReference:
         return w, dw
 
     # ---- q_r-dot (53) --------------------------------------------------------------------------
-    def qd_r(self, q, t):
+    def qd_r(self, q: np.ndarray, t: complex
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return ``(qd_r, B, v)`` with ``B = I - J^+ A J`` and
         ``v = alpha_x J' de_x + alpha_r de_r`` (complex inputs allowed)."""
         x, J = self.kinematics(q)
@@ -279,7 +315,8 @@ class NumpyReference:
         return np.linalg.solve(B, Jp @ x_f - v), B, v
 
     # ---- regressor (2) ---------------------------------------------------------------------------
-    def regressor(self, q, qd, qd_r, qdd_r):
+    def regressor(self, q: np.ndarray, qd: np.ndarray, qd_r: np.ndarray, qdd_r: np.ndarray
+                  ) -> np.ndarray:
         """``Y`` with ``Y theta = M qdd_r + C(q, qd) qd_r`` (Christoffel C, no gravity)."""
         l1 = self.l1
         c2, s2 = np.cos(q[1]), np.sin(q[1])
@@ -292,7 +329,8 @@ class NumpyReference:
         ])
 
     # ---- the law (54), (55) ----------------------------------------------------------------------
-    def controller(self, q, qd, t, theta_hat):
+    def controller(self, q: ArrayLike, qd: ArrayLike, t: float, theta_hat: ArrayLike
+                   ) -> tuple[np.ndarray, np.ndarray]:
         """``(tau, theta_hat_dot)`` of Eqs. (54), (55)."""
         q = np.asarray(q, dtype=float)
         qd = np.asarray(qd, dtype=float)

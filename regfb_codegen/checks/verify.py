@@ -15,7 +15,7 @@ Checks (each with its measured worst error, see :mod:`regfb_codegen.testing` for
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -88,10 +88,11 @@ class VerifyReport:
         return out
 
 
-def _fd_compare(
-    name: str,
-    cases: list[tuple[Callable[[np.ndarray], Any], Callable[[np.ndarray], Any], np.ndarray]],
-) -> Comparison:
+#: One finite-difference case: a function, its Jacobian and the point.
+_FdCase = tuple[Callable[[np.ndarray], Any], Callable[[np.ndarray], Any], np.ndarray]
+
+
+def _fd_compare(name: str, cases: Sequence[_FdCase]) -> Comparison:
     """Five-point differences with step 1e-5 (see the module docstring)."""
     return fd_comparison(name, cases, h=1e-5, order=4)
 
@@ -116,14 +117,16 @@ def _fd_checks(model: Model, count: int, seed: int) -> tuple[dict[str, Compariso
     r_pts = [np.array(kin(qi)[2]).ravel() for qi in q]
     ctl = model.spec.controller
     pot_x, pot_r, wgt, des = fns["potential_x"], fns["potential_r"], fns["weight"], fns["desired"]
-    cases = []
+
+    def de_x_case(xi: np.ndarray, xd: np.ndarray) -> _FdCase:
+        return (lambda v: np.array(pot_x(v, xd)[0]).ravel() / (ctl.k_p * ctl.alpha_x),
+                lambda v: np.array(pot_x(v, xd)[1]).reshape(1, -1),
+                xi)
+
+    cases: list[_FdCase] = []
     for xi in x_pts:  # Eq. (41): gradient of P_D / (k_p alpha_x) in x, x_d held fixed
         xd = np.array(des(xi, rng.uniform(0, 30))[0]).ravel()
-        cases.append((
-            lambda v, xd=xd: np.array(pot_x(v, xd)[0]).ravel() / (ctl.k_p * ctl.alpha_x),
-            lambda v, xd=xd: np.array(pot_x(v, xd)[1]).reshape(1, -1),
-            xi,
-        ))
+        cases.append(de_x_case(xi, xd))
     out["de_x"] = _fd_compare("de_x", cases)
     out["de_r"] = _fd_compare("de_r", [(
         lambda v: np.array(pot_r(v)[0]).ravel() / (ctl.k_p * ctl.alpha_r),
@@ -136,6 +139,12 @@ def _fd_checks(model: Model, count: int, seed: int) -> tuple[dict[str, Compariso
     # qdd_r = d/dt qd_r(q(t), t) along q(t) = q + t qd (Eq. 53 differentiated)
     qd_ref, qdd_ref, diag = fns["qd_ref"], fns["qdd_ref"], fns["diagnostics"]
     th0, th = list(model.theta_hat0), list(model.theta_true)
+
+    def qdd_r_case(qi: np.ndarray, qd: np.ndarray, t0: float) -> _FdCase:
+        return (lambda s: np.array(qd_ref(qi + s[0] * qd, t0 + s[0])).ravel(),
+                lambda s: np.array(qdd_ref(qi, qd, t0)).reshape(-1, 1),
+                np.zeros(1))
+
     cases, skipped = [], 0
     for qi in q:
         qd = rng.uniform(-2, 2, model.n)
@@ -143,11 +152,7 @@ def _fd_checks(model: Model, count: int, seed: int) -> tuple[dict[str, Compariso
         if abs(float(diag(qi, qd, t0, th0, th)[12])) < 0.05:
             skipped += 1
             continue
-        cases.append((
-            lambda s, qi=qi, qd=qd, t0=t0: np.array(qd_ref(qi + s[0] * qd, t0 + s[0])).ravel(),
-            lambda s, qi=qi, qd=qd, t0=t0: np.array(qdd_ref(qi, qd, t0)).reshape(-1, 1),
-            np.zeros(1),
-        ))
+        cases.append(qdd_r_case(qi, qd, t0))
     out["qdd_r"] = _fd_compare("qdd_r", cases)
     return out, skipped
 

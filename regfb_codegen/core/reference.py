@@ -132,6 +132,13 @@ class ReferenceFunction:
         count = max((a.shape[0] for a in arrs), default=1)  # one-sample inputs are broadcast
         arrs = [np.broadcast_to(a, (count, a.shape[1])) for a in arrs]
         w: list[np.ndarray | None] = [None] * self.work
+
+        def arg(k: int) -> np.ndarray:
+            v = w[k]
+            if v is None:  # CasADi's instruction list writes a work entry before reading it
+                raise GenerationError(f"{self.name}: work entry {k} read before it is written")
+            return v
+
         outs = [np.zeros((count, n)) for n in self.out_numel]
         for op, ins, res, const in self.program:
             if op == "INPUT":
@@ -141,18 +148,18 @@ class ReferenceFunction:
                 w[res[0]] = np.full(count, const)
             elif op == "OUTPUT":
                 i, nz = res
-                outs[i][:, self.out_pos[i][nz]] = w[ins[0]]
+                outs[i][:, self.out_pos[i][nz]] = arg(ins[0])
             elif op in _UNARY_NUMPY:
                 with np.errstate(all="ignore"):
-                    w[res[0]] = _UNARY_NUMPY[op](w[ins[0]])
+                    w[res[0]] = _UNARY_NUMPY[op](arg(ins[0]))
             elif op in _BINARY_NUMPY:
                 with np.errstate(all="ignore"):
-                    w[res[0]] = _BINARY_NUMPY[op](w[ins[0]], w[ins[1]])
+                    w[res[0]] = _BINARY_NUMPY[op](arg(ins[0]), arg(ins[1]))
             elif op == "REMAINDER":
-                w[res[0]] = _remainder(w[ins[0]], w[ins[1]])
+                w[res[0]] = _remainder(arg(ins[0]), arg(ins[1]))
             else:
-                a = w[ins[0]]
-                b = w[ins[1]] if len(ins) > 1 else np.zeros(count)
+                a = arg(ins[0])
+                b = arg(ins[1]) if len(ins) > 1 else np.zeros(count)
                 w[res[0]] = np.array([correctly_rounded(op, float(x), float(y))
                                       for x, y in zip(a, b, strict=True)])
         return outs

@@ -31,6 +31,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = [
     "correctly_rounded",
@@ -239,7 +240,7 @@ def solve(A: np.ndarray | Sequence[Sequence[float]], b: np.ndarray | Sequence[fl
     return out.ravel() if vec else out
 
 
-def elementwise(fun: Callable[[float], float], x: np.ndarray | Sequence[float]) -> np.ndarray:
+def elementwise(fun: Callable[[float], float], x: ArrayLike) -> np.ndarray:
     """``fun`` applied to every entry of ``x`` (e.g. :func:`sin` of this module: one call per
     entry instead of NumPy's CPU-dispatched SIMD loops)."""
     arr = np.asarray(x, dtype=float)

@@ -601,7 +601,7 @@ def emit(
         list(functions.items())
         if isinstance(functions, Mapping)
         else [
-            (getattr(f, "name", None) if isinstance(f, CFunction) else f.name(), f)
+            (f.name if isinstance(f, CFunction) else f.name(), f)
             for f in functions
         ]
     )

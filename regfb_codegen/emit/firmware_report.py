@@ -467,7 +467,8 @@ def _measure_controller(files: dict[str, bytes], prefix: str, gcc: str) -> dict[
     sources = [f"{prefix}.c", f"{prefix}_core.c", f"{prefix}_fw.c"]
     out: dict[str, object] = {"measured": True, "flags": " ".join(CM4_MEASURE_FLAGS),
                               "compiler": _run([gcc, "-dumpfullversion"]).strip()}
-    precisions = (("double", []), ("float", [f"-D{prefix.upper()}_SINGLE_PRECISION"]))
+    precisions: tuple[tuple[str, list[str]], ...] = (
+        ("double", []), ("float", [f"-D{prefix.upper()}_SINGLE_PRECISION"]))
     with tempfile.TemporaryDirectory(prefix="regfb-cm4-") as tmp:
         for name, data in files.items():
             if "/" not in name and name.endswith((".c", ".h")):

@@ -81,7 +81,7 @@ def boundary_configurations(model: Model, per_boundary: int = 4, seed: int = 2) 
                     out.append(q)
     if (n == 2 and spec.robot.kind == "planar" and spec.x.kind == "cartesian"
             and spec.x.tool == (0.0, 0.0)):
-        l1, l2 = (lk.length for lk in spec.robot.links)
+        l1, l2 = (lk.length for lk in spec.robot.planar_links)
         radii: list[float] = []
         for ft in spec.features:
             e = ft.external
@@ -94,9 +94,10 @@ def boundary_configurations(model: Model, per_boundary: int = 4, seed: int = 2) 
                     radii += [b, i.kappa * b, d, i.weight.kappa * d]
         for radius in radii:
             for _ in range(per_boundary):
-                q = _ik_planar2(l1, l2, radius, rng.uniform(-np.pi, np.pi), rng.choice([-1.0, 1.0]))
-                if q is not None:
-                    out.append(q)
+                q_ik = _ik_planar2(l1, l2, radius, rng.uniform(-np.pi, np.pi),
+                                   rng.choice([-1.0, 1.0]))
+                if q_ik is not None:
+                    out.append(q_ik)
     return np.array(out).reshape(-1, n)
 
 
@@ -159,7 +160,7 @@ def _on_desired(model: Model, count: int = 8) -> tuple[np.ndarray, np.ndarray] |
     if (model.n != 2 or spec.robot.kind != "planar" or spec.x.kind != "cartesian"
             or spec.x.tool != (0.0, 0.0)):
         return _on_desired_ik(model, count)
-    l1, l2 = (lk.length for lk in spec.robot.links)
+    l1, l2 = (lk.length for lk in spec.robot.planar_links)
     period = spec.features[0].trajectory.period
     des = model.functions["desired"]
     qs, ts = [], []

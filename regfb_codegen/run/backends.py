@@ -40,10 +40,11 @@ import types
 from collections import namedtuple
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
+from regfb_codegen.core.numeric import bind_buffers
 from regfb_codegen.emit.pyemit import INPUT_CHECKS
 from regfb_codegen.errors import GenerationError, ToolError
 from regfb_codegen.model.model import GENERATED_FUNCTIONS, gains_mode, generated_names
@@ -72,6 +73,8 @@ class Backend:
     stale : bool or None
         Whether the files in ``generated_dir`` differ from what the model generates
         (``None`` when not checked or the folder does not exist).
+    sampled_loop : SampledLoop or None
+        The sampled closed loop in C (``"c"`` backend of a regfb model), else ``None``.
     """
 
     def __init__(
@@ -87,6 +90,7 @@ class Backend:
         self.functions = tuple(calls)
         self.location = location
         self.stale = stale
+        self.sampled_loop: SampledLoop | None = None
         for name, call in calls.items():
             setattr(self, name, call)
 
@@ -165,12 +169,8 @@ def _symbolic_call(f: Any, sig: _Sig) -> Callable[..., tuple]:
     ins = [np.zeros(r * c) for r, c in sig.in_shapes]
     outs = [np.zeros(r * c) for r, c in sig.out_shapes]
     if hasattr(f, "buffer"):
-        buf, trigger = f.buffer()
-        for i, a in enumerate(ins):
-            buf.set_arg(i, memoryview(a))
-        for i, a in enumerate(outs):
-            buf.set_res(i, memoryview(a))
-        keep = (f, buf)
+        buf, trigger = bind_buffers(f, ins, outs)
+        keep: tuple[Any, ...] = (f, buf)
     else:  # pragma: no cover - CasADi without Function.buffer
 
         def trigger() -> None:
@@ -310,9 +310,14 @@ def _load_module(path: Path, name: str) -> types.ModuleType:
 _TEMP_DIRS: list[str] = []
 
 
+def _remove_temp_dirs() -> None:
+    for d in _TEMP_DIRS:
+        shutil.rmtree(d, ignore_errors=True)
+
+
 def _temp_dir() -> Path:
     if not _TEMP_DIRS:
-        atexit.register(lambda: [shutil.rmtree(d, ignore_errors=True) for d in _TEMP_DIRS])
+        atexit.register(_remove_temp_dirs)
     d = tempfile.mkdtemp(prefix="regfb-generated-")
     _TEMP_DIRS.append(d)
     return Path(d)
@@ -346,7 +351,7 @@ def _stale(directory: Path, files: dict[str, bytes]) -> bool | None:
 
 def load_backend(
     model: Any,
-    kind: Literal["symbolic", "python", "c"],
+    kind: str,
     generated_dir: str | os.PathLike[str] | None = None,
 ) -> Backend:
     """A :class:`Backend` evaluating the generated functions of ``model``.
@@ -473,7 +478,8 @@ class SampledLoop:
         return self.real_bytes == 8
 
     def __call__(self, t: Any, q0: Any, qd0: Any, theta_hat0: Any, period: float,
-                 substeps: int, pi: Any) -> tuple[np.ndarray, ...]:
+                 substeps: int, pi: Any
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
         """Run the loop on the time grid ``t`` (one sample per entry).
 
         Returns
@@ -505,4 +511,5 @@ class SampledLoop:
                            *map(ptr, out)))
         if done < 0:
             raise ValueError(f"bad arguments: samples {N}, substeps {substeps}")
-        return (*out, done)
+        q, qd, theta_hat, tau, theta_hat_dot = out
+        return q, qd, theta_hat, tau, theta_hat_dot, done

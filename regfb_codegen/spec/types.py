@@ -108,7 +108,24 @@ class Robot:
 
     @property
     def n(self) -> int:
+        """The number of joints (one per link)."""
         return len(self.links)
+
+    @property
+    def planar_links(self) -> tuple[Link, ...]:
+        """``links`` of a ``planar`` robot, typed as such (``TypeError`` for a ``dh`` one)."""
+        out = tuple(lk for lk in self.links if isinstance(lk, Link))
+        if len(out) != len(self.links):
+            raise TypeError(f"a {self.kind!r} robot has no planar links")
+        return out
+
+    @property
+    def dh_links(self) -> tuple[DHLink, ...]:
+        """``links`` of a ``dh`` robot, typed as such (``TypeError`` for a ``planar`` one)."""
+        out = tuple(lk for lk in self.links if isinstance(lk, DHLink))
+        if len(out) != len(self.links):
+            raise TypeError(f"a {self.kind!r} robot has no Denavit-Hartenberg links")
+        return out
 
 
 @dataclass(frozen=True)

@@ -92,6 +92,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from regfb_codegen.core import reproducible as crm
 from regfb_codegen.core.escape import message_text
@@ -155,7 +156,7 @@ class MatchRequest:
 
 
 # ----------------------------------------------------------------------------- sampling
-def superellipse_boundary(center: Sequence[float], semi_axes: Sequence[float], order: int,
+def superellipse_boundary(center: ArrayLike, semi_axes: ArrayLike, order: int,
                           count: int) -> np.ndarray:
     """Points of ``sum_k ((x_k - c_k)/a_k)^n = 1``, deterministic: ``count`` equally spaced
     angles (d = 2) or a Fibonacci sphere of ``count`` directions (d = 3), each direction scaled
@@ -297,25 +298,25 @@ def nominal_maps(robot: Robot, r_tv: TaskVariable, x_tv: TaskVariable, feature: 
     if kinds == ("image", "cartesian"):
         assert cx is not None
 
-        def phi(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        def phi_x_camera(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             return _unproject_checked(cx, x)
 
-        def psi(r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        def psi_x_camera(r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             v, Z = _project(cx, r)
             return v, np.isfinite(Z) & (Z > 0)
 
-        return phi, psi, f"inverse {cx.model} camera of x onto the robot plane"
+        return phi_x_camera, psi_x_camera, f"inverse {cx.model} camera of x onto the robot plane"
     if kinds == ("cartesian", "image"):
         assert cr is not None
 
-        def phi(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        def phi_r_camera(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             v, Z = _project(cr, x)
             return v, np.isfinite(Z) & (Z > 0)
 
-        def psi(r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        def psi_r_camera(r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             return _unproject(cr, r)
 
-        return phi, psi, f"{cr.model} camera of r"
+        return phi_r_camera, psi_r_camera, f"{cr.model} camera of r"
     assert cx is not None and cr is not None
 
     def phi(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -595,7 +596,7 @@ def _match_joint(req: MatchRequest, robot: Robot, x_tv: TaskVariable, feature: i
     if req.shape not in (None, "joint"):
         raise error(f"{req.key}.shape", f"with task.r.kind 'joint' a matched region is a band "
                     f"of one joint (shape 'joint'), found '{req.shape}'")
-    if robot.kind == "dh" and any(lk.joint == "prismatic" for lk in robot.links):  # type: ignore[union-attr]
+    if robot.kind == "dh" and any(lk.joint == "prismatic" for lk in robot.dh_links):
         raise error(fk, "matching in joint space samples one turn of every joint; it needs "
                     "revolute joints only (write the r-region by hand)")
     n = robot.n

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike
 
 from regfb_codegen.core.expr import parse_expression
 from regfb_codegen.core.reproducible import power, row_sums
@@ -100,7 +101,7 @@ def superellipse(
     return ca.sum1(ca.vertcat(*terms)) - 1
 
 
-def superellipse_value(X: np.ndarray, center: Sequence[float], semi_axes: Sequence[float],
+def superellipse_value(X: ArrayLike, center: ArrayLike, semi_axes: ArrayLike,
                        order: int) -> np.ndarray:
     """Numeric :func:`superellipse` at the rows of ``X`` (shape ``(N, dim)`` or ``(dim,)``):
     ``sum_k ((x_k - c_k) / a_k)^n - 1``."""

@@ -11,6 +11,7 @@ contains only identifiable combinations.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import casadi as ca
@@ -18,7 +19,7 @@ import numpy as np
 
 from regfb_codegen.core import reproducible as crm
 from regfb_codegen.core.reproducible import dot, independent_columns, lstsq, matmul, matvec
-from regfb_codegen.spec.types import Link, PlantLink, Robot
+from regfb_codegen.spec.types import DHLink, Link, PlantLink, Robot
 
 __all__ = [
     "Dynamics",
@@ -28,12 +29,15 @@ __all__ = [
     "dh_standard_parameter_names", "dh_base_transform", "DH_FORMULATIONS"]
 
 
-def standard_parameters(links: tuple[Link, ...] | tuple[PlantLink, ...]) -> np.ndarray:
+def standard_parameters(links: Sequence[Link | PlantLink]) -> np.ndarray:
     """Standard parameter vector ``pi`` (4 per link) from per-link mass, COM and COM inertia."""
     out: list[float] = []
     for lk in links:
         cx, cy = lk.com
-        out += [lk.mass, lk.mass * cx, lk.mass * cy, lk.inertia + lk.mass * (cx * cx + cy * cy)]
+        inertia = lk.inertia
+        if isinstance(inertia, tuple):
+            raise TypeError("a planar link has one moment of inertia, not a tensor")
+        out += [lk.mass, lk.mass * cx, lk.mass * cy, inertia + lk.mass * (cx * cx + cy * cy)]
     return np.array(out, dtype=float)
 
 
@@ -57,7 +61,7 @@ def tip_position(robot: Robot, q: ca.SX, tool: tuple[float, ...] = (0.0, 0.0),
     p = ca.SX.zeros(2, 1)
     phi = ca.SX(0)
     upto = robot.n if link is None else link
-    for i, lk in enumerate(robot.links[:upto]):
+    for i, lk in enumerate(robot.planar_links[:upto]):
         phi = phi + q[i]
         p = p + lk.length * ca.vertcat(ca.cos(phi), ca.sin(phi))
     if tool != (0.0, 0.0):
@@ -86,7 +90,7 @@ class Dynamics:
     C: ca.SX
     g: ca.SX
     Y: ca.SX
-    tau: ca.SX | None = None
+    tau: ca.SX
 
 
 def planar_dynamics(robot: Robot) -> Dynamics:
@@ -102,7 +106,7 @@ def planar_dynamics(robot: Robot) -> Dynamics:
     v_o = ca.SX.zeros(2, 1)
     phi = ca.SX(0)
     omega = ca.SX(0)
-    for i, lk in enumerate(robot.links):
+    for i, lk in enumerate(robot.planar_links):
         m, mcx, mcy, i_o = pi[4 * i], pi[4 * i + 1], pi[4 * i + 2], pi[4 * i + 3]
         phi = phi + q[i]
         omega = omega + qd[i]
@@ -211,14 +215,17 @@ DH_FORMULATIONS = ("rnea", "jacobian")
 DH_DEFAULT_FORMULATION = "rnea"
 
 
-def dh_standard_parameters(links: tuple) -> np.ndarray:
+def dh_standard_parameters(links: Sequence[DHLink | PlantLink]) -> np.ndarray:
     """``pi`` of a DH chain (10 per link): ``m, m cx, m cy, m cz, IOxx, IOyy, IOzz, IOxy, IOxz,
     IOyz`` with ``I_O = I_c + m (|c|^2 E - c c^T)`` (parallel-axis theorem, link frame)."""
     out: list[float] = []
     for lk in links:
         m = float(lk.mass)
         c = np.array(lk.com, dtype=float)
-        ixx, iyy, izz, ixy, ixz, iyz = (float(v) for v in lk.inertia)
+        inertia = lk.inertia
+        if not isinstance(inertia, tuple):
+            raise TypeError("a spatial link has an inertia tensor (6 entries), not one moment")
+        ixx, iyy, izz, ixy, ixz, iyz = (float(v) for v in inertia)
         ic = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
         io = ic + m * (dot(c, c) * np.eye(3) - np.outer(c, c))
         out += [m, *(m * c), io[0, 0], io[1, 1], io[2, 2], io[0, 1], io[0, 2], io[1, 2]]
@@ -261,7 +268,7 @@ def dh_base_transform(robot: Robot) -> np.ndarray:
     return T
 
 
-def _dh_joint(lk, qi: ca.SX) -> tuple[ca.SX, ca.SX]:
+def _dh_joint(lk: DHLink, qi: ca.SX) -> tuple[ca.SX, ca.SX]:
     """Rotation ``R`` and origin ``p`` of frame i in frame i-1 (standard DH)."""
     if lk.joint == "revolute":
         theta, d = qi + lk.theta_offset, ca.SX(lk.d)
@@ -289,7 +296,7 @@ def dh_frames(robot: Robot, q: ca.SX) -> list[ca.SX]:
         return ca.vertcat(ca.horzcat(R, p), ca.DM([[0, 0, 0, 1]]))
 
     out.append(pose(R, p))
-    for i, lk in enumerate(robot.links):
+    for i, lk in enumerate(robot.dh_links):
         Ri, pi_ = _dh_joint(lk, q[i])
         p = p + ca.mtimes(R, pi_)
         R = ca.mtimes(R, Ri)
@@ -326,7 +333,8 @@ def _link_params(pi: ca.SX, i: int) -> tuple[ca.SX, ca.SX, ca.SX]:
     return m, h, I
 
 
-def _dh_tau_jacobian(robot: Robot, q, qd, qd_r, qdd_r, pi) -> tuple[ca.SX, ca.SX, ca.SX]:
+def _dh_tau_jacobian(robot: Robot, q: ca.SX, qd: ca.SX, qd_r: ca.SX, qdd_r: ca.SX, pi: ca.SX
+                     ) -> tuple[ca.SX, ca.SX, ca.SX]:
     """``M``, ``g`` and ``tau_ref = M qdd_r + C(q, qd) qd_r + g`` from the link Jacobians;
     C from the Christoffel symbols, written with AD of M:
     ``C qd_r = 1/2 [ (dM/dq . qd) qd_r + d(M qd)/dq qd_r - d(qd' M qd_r)/dq ]``."""
@@ -336,7 +344,7 @@ def _dh_tau_jacobian(robot: Robot, q, qd, qd_r, qdd_r, pi) -> tuple[ca.SX, ca.SX
     M = ca.SX.zeros(n, n)
     U = ca.SX(0)
     Jw = ca.SX.zeros(3, n)
-    for i, lk in enumerate(robot.links):
+    for i, lk in enumerate(robot.dh_links):
         z_prev = T[i][:3, 2]
         if lk.joint == "revolute":
             Jw[:, i] = z_prev
@@ -371,14 +379,15 @@ def _crf_mul(v: ca.SX, f: ca.SX) -> ca.SX:
     return ca.vertcat(ca.cross(w, n) + ca.cross(u, fl), ca.cross(w, fl))
 
 
-def _inertia_mul(m, h, I, a: ca.SX) -> ca.SX:
+def _inertia_mul(m: ca.SX, h: ca.SX, I: ca.SX, a: ca.SX) -> ca.SX:
     """Spatial inertia about the link origin times a motion vector: ``[I a_w + h x a_l;
     m a_l - h x a_w]``."""
     aw, al = a[:3], a[3:]
     return ca.vertcat(ca.mtimes(I, aw) + ca.cross(h, al), m * al - ca.cross(h, aw))
 
 
-def _dh_tau_rnea(robot: Robot, q, qd, qd_r, qdd_r, pi) -> ca.SX:
+def _dh_tau_rnea(robot: Robot, q: ca.SX, qd: ca.SX, qd_r: ca.SX, qdd_r: ca.SX, pi: ca.SX
+                 ) -> ca.SX:
     """``tau_ref = M qdd_r + C(q, qd) qd_r + g`` by the Christoffel-consistent recursive
     Newton-Euler algorithm in body frames (spatial vectors), linear in ``pi``:
     ``f_i = I_i a_ri + B(I_i, v_i) v_ri`` with
@@ -391,8 +400,10 @@ def _dh_tau_rnea(robot: Robot, q, qd, qd_r, qdd_r, pi) -> ca.SX:
     v = ca.SX.zeros(6)
     vr = ca.SX.zeros(6)
     ar = ca.vertcat(0, 0, 0, *(-g0))
-    Xs, Ss, fs = [], [], []
-    for i, lk in enumerate(robot.links):
+    Xs: list[ca.SX] = []
+    Ss: list[ca.DM] = []
+    fs: list[ca.SX] = []
+    for i, lk in enumerate(robot.dh_links):
         R, p = _dh_joint(lk, q[i])
         # Plucker transform from frame i-1 to frame i: [[R', 0], [-R' [p]x, R']]
         Rt = R.T
@@ -418,12 +429,12 @@ def _dh_tau_rnea(robot: Robot, q, qd, qd_r, qdd_r, pi) -> ca.SX:
         Xs.append(X)
         Ss.append(S)
         fs.append(f)
-    tau = [None] * n
+    tau_backward: list[ca.SX] = []  # tau_n first: the forces are summed from the tip
     for i in range(n - 1, -1, -1):
-        tau[i] = ca.mtimes(Ss[i].T, fs[i])
+        tau_backward.append(ca.mtimes(Ss[i].T, fs[i]))
         if i > 0:
             fs[i - 1] = fs[i - 1] + ca.mtimes(Xs[i].T, fs[i])
-    return ca.vertcat(*tau)
+    return ca.vertcat(*reversed(tau_backward))
 
 
 def dh_dynamics(robot: Robot, formulation: str = DH_DEFAULT_FORMULATION) -> Dynamics:

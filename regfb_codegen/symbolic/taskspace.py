@@ -10,10 +10,9 @@ the forward maps; the closed-form image Jacobian (interaction matrix) is
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike
 
 from regfb_codegen.core import reproducible as crm
 from regfb_codegen.core.reproducible import matmul, matvec, solve
@@ -83,17 +82,17 @@ def camera_project(cam: Camera, p: ca.SX | np.ndarray) -> ca.SX:
                       cam.focal[1] * pc[1] / pc[2] + cam.principal[1])
 
 
-def camera_unproject_plane(cam: Camera, x: Sequence[float], z: float = 0.0) -> np.ndarray:
+def camera_unproject_plane(cam: Camera, x: ArrayLike, z: float = 0.0) -> np.ndarray:
     """The point of the plane ``z`` (world) whose image is ``x`` (numeric inverse of
     :func:`camera_project`, used by the region-matching helper and the plots).
 
     Returns the 2-D point (affine camera) or the 3-D point (pinhole camera)."""
-    x = np.asarray(x, dtype=float)
+    image = np.asarray(x, dtype=float)
     if cam.model == "affine":
-        return solve(affine_camera_matrix(cam), x - np.asarray(cam.offset))
+        return solve(affine_camera_matrix(cam), image - np.asarray(cam.offset))
     R = rpy_matrix(*cam.rpy)
-    ray = matvec(R, np.array([(x[0] - cam.principal[0]) / cam.focal[0],
-                        (x[1] - cam.principal[1]) / cam.focal[1], 1.0]))
+    ray = matvec(R, np.array([(image[0] - cam.principal[0]) / cam.focal[0],
+                              (image[1] - cam.principal[1]) / cam.focal[1], 1.0]))
     o = np.asarray(cam.position, dtype=float)
     if abs(ray[2]) < 1e-15:
         raise ValueError("the viewing ray is parallel to the plane")
