@@ -40,7 +40,7 @@ import types
 from collections import namedtuple
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -93,6 +93,10 @@ class Backend:
         self.sampled_loop: SampledLoop | None = None
         for name, call in calls.items():
             setattr(self, name, call)
+
+    if TYPE_CHECKING:  # pragma: no cover - the methods are set per model in __init__
+
+        def __getattr__(self, name: str) -> Callable[..., tuple]: ...
 
     def __repr__(self) -> str:
         where = f", location={str(self.location)!r}" if self.location else ""
