@@ -38,7 +38,11 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:  # pragma: no cover
+    import os
     from pathlib import Path
+
+    from regfb_codegen.run.backends import Backend
+    from regfb_codegen.run.simulation import SimulationResult
 
 
 def generate(model: Model, out_dir: str | Path | None = None, *, force: bool = False) -> Path:
@@ -56,14 +60,15 @@ def generate(model: Model, out_dir: str | Path | None = None, *, force: bool = F
                             force=force)
 
 
-def simulate(model: Model, **kwargs: Any) -> Any:
+def simulate(model: Model, **kwargs: Any) -> SimulationResult:
     """Closed-loop simulation; see :func:`regfb_codegen.run.simulation.simulate`."""
     from regfb_codegen.run.simulation import simulate as _simulate
 
     return _simulate(model, **kwargs)
 
 
-def load_backend(model: Model, kind: str, generated_dir: Any = None) -> Any:
+def load_backend(model: Model, kind: str,
+                 generated_dir: str | os.PathLike[str] | None = None) -> Backend:
     """A controller backend (``symbolic``, ``python`` or ``c``); see :mod:`regfb_codegen.run.backends`."""
     from regfb_codegen.run.backends import load_backend as _load
 

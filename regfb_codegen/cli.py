@@ -28,7 +28,7 @@ import traceback
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import TYPE_CHECKING, Any, Literal, NoReturn
 
 from regfb_codegen._version import __version__
 from regfb_codegen.core.limits import (
@@ -50,7 +50,14 @@ from regfb_codegen.errors import (
     SpecError,
 )
 
+if TYPE_CHECKING:  # pragma: no cover - imported where used (the CLI starts without CasADi)
+    from regfb_codegen.model.model import Model
+    from regfb_codegen.spec.types import Spec
+
 __all__ = ["main", "DEBUG_ENV"]
+
+#: ``--real``: the default precision of the generated C (``codegen.real``).
+Real = Literal["double", "float"]
 
 #: Environment variable: when set to 1, a failing command also prints the traceback.
 DEBUG_ENV = "REGFB_DEBUG"
@@ -130,7 +137,7 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _build(spec: Any, real: str | None = None) -> Any:
+def _build(spec: Spec, real: Real | None = None) -> Model:
     """The model of a loaded spec, its generated functions checked against the operation cap."""
     import dataclasses
 
@@ -144,7 +151,7 @@ def _build(spec: Any, real: str | None = None) -> Any:
     return model
 
 
-def _load(path: str, real: str | None = None) -> Any:
+def _load(path: str, real: Real | None = None) -> Model:
     from regfb_codegen.load import load_spec
 
     return _build(load_spec(path), real)
@@ -222,7 +229,7 @@ def _cmd_generate(args: argparse.Namespace) -> int:
         return 130
 
 
-def _checks(model: Any, metrics: dict[str, Any]) -> list[str]:
+def _checks(model: Model, metrics: dict[str, Any]) -> list[str]:
     """Failed simulation checks declared in the spec (``simulation.checks``)."""
     checks = getattr(model.spec.simulation, "checks", None) or {}
     failed = []

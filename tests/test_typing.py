@@ -164,3 +164,40 @@ def test_stage_packages_are_walked(stage):
     """Every stage subpackage contributes its modules to the walk (none is skipped silently)."""
     names = {m.__name__ for m in public_modules()}
     assert any(n.startswith(f"regfb_codegen.{stage}.") for n in names)
+
+
+def test_links_typed_by_the_robot_kind():
+    """``Robot.planar_links`` / ``dh_links`` (the typed views of ``links``) are the links of a
+    robot of that kind and raise ``TypeError`` for the other kind."""
+    from regfb_codegen import load_spec
+    from regfb_codegen.spec.types import DHLink, Link
+
+    planar = load_spec(ROOT / "specs" / "paper_5_1_singularity.yaml").robot
+    spatial = load_spec(ROOT / "specs" / "dh_6dof_cartesian.yaml").robot
+    assert planar.kind == "planar" and spatial.kind == "dh"
+    assert planar.planar_links == planar.links and len(planar.links) == 2
+    assert all(isinstance(lk, Link) for lk in planar.planar_links)
+    assert spatial.dh_links == spatial.links and len(spatial.links) == 6
+    assert all(isinstance(lk, DHLink) for lk in spatial.dh_links)
+    with pytest.raises(TypeError, match="'planar' robot"):
+        planar.dh_links  # noqa: B018 - the property raises
+    with pytest.raises(TypeError, match="'dh' robot"):
+        spatial.planar_links  # noqa: B018 - the property raises
+
+
+def test_standard_parameters_reject_the_other_inertia_kind():
+    """A planar link has one moment of inertia, a spatial one a tensor of 6 entries: the
+    parameter vectors refuse the other kind instead of computing with it."""
+    from regfb_codegen.spec.types import PlantLink
+    from regfb_codegen.symbolic.robot import dh_standard_parameters, standard_parameters
+
+    tensor = (1.0, 1.0, 1.0, 0.0, 0.0, 0.0)
+    # pi = [m, m cx, m cy, I_c + m |c|^2] (the module docstring of symbolic.robot)
+    planar = PlantLink(mass=2.0, com=(0.5, 0.0), inertia=0.25)
+    assert standard_parameters([planar]).tolist() == [2.0, 1.0, 0.0, 0.25 + 2.0 * 0.25]
+    with pytest.raises(TypeError, match="one moment of inertia"):
+        standard_parameters([PlantLink(mass=2.0, com=(0.5, 0.0), inertia=tensor)])
+    spatial = PlantLink(mass=2.0, com=(0.5, 0.0, 0.0), inertia=tensor)
+    assert dh_standard_parameters([spatial]).shape == (10,)
+    with pytest.raises(TypeError, match="inertia tensor"):
+        dh_standard_parameters([PlantLink(mass=2.0, com=(0.5, 0.0, 0.0), inertia=0.25)])

@@ -47,7 +47,7 @@ import numpy as np
 from regfb_codegen.core.numeric import bind_buffers
 from regfb_codegen.emit.pyemit import INPUT_CHECKS
 from regfb_codegen.errors import GenerationError, ToolError
-from regfb_codegen.model.model import GENERATED_FUNCTIONS, gains_mode, generated_names
+from regfb_codegen.model.model import GENERATED_FUNCTIONS, Model, gains_mode, generated_names
 
 __all__ = ["Backend", "InputError", "load_backend", "cache_dir", "KINDS"]
 
@@ -80,7 +80,7 @@ class Backend:
     def __init__(
         self,
         kind: str,
-        model: Any,
+        model: Model,
         calls: dict[str, Callable[..., tuple]],
         location: Path | None = None,
         stale: bool | None = None,
@@ -354,7 +354,7 @@ def _stale(directory: Path, files: dict[str, bytes]) -> bool | None:
 
 
 def load_backend(
-    model: Any,
+    model: Model,
     kind: str,
     generated_dir: str | os.PathLike[str] | None = None,
 ) -> Backend:
@@ -457,7 +457,7 @@ class SampledLoop:
         Gives the sizes n, p and the number of plant parameters.
     """
 
-    def __init__(self, library: Path, prefix: str, model: Any) -> None:
+    def __init__(self, library: Path, prefix: str, model: Model) -> None:
         import ctypes
 
         self._ct = ctypes

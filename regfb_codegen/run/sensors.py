@@ -12,12 +12,12 @@ so the controller never sees x while the feature is invisible (the generated
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from regfb_codegen.core.numeric import FastFunction
+from regfb_codegen.model.model import Model
 from regfb_codegen.spec.types import Sensor, SensorRegion, TaskVariable
 from regfb_codegen.symbolic.regions import superellipse_value
 from regfb_codegen.symbolic.taskspace import block_dimensions, task_map
@@ -92,7 +92,7 @@ def _f(x: np.ndarray, reg: SensorRegion) -> float:
     return float(superellipse_value(x, reg.center, reg.semi_axes, reg.order))
 
 
-def sensor_model(model: Any) -> SensorModel | None:
+def sensor_model(model: Model) -> SensorModel | None:
     """The sensor model of ``model.spec.simulation.sensors`` (``None`` without sensors: the
     controller then uses the model's prediction from q)."""
     spec = model.spec
