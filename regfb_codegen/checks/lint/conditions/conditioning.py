@@ -84,9 +84,11 @@ def refine_cond(ctx: LintContext, q0: np.ndarray, which: str, cons_kind: str, co
     def cons(qv: np.ndarray) -> np.ndarray:
         return _constraint(ctx, qv, cons_kind, comp, feature)
 
-    bounds = [tuple(r) for r in ctx.q_range]
+    bounds = [(float(lo), float(hi)) for lo, hi in ctx.q_range]
     try:
-        res = minimize(meas, q0, method="SLSQP", bounds=bounds,
+        # scipy-stubs types a dict constraint's "fun" as scalar-valued; SLSQP takes vector-valued
+        # ones (SciPy's minimize documentation), as here: one entry per region inequality
+        res = minimize(meas, q0, method="SLSQP", bounds=bounds,  # type: ignore[call-overload]
                        constraints=[{"type": "ineq", "fun": cons}],
                        options={"maxiter": 100, "ftol": 1e-14})
         qv: np.ndarray = res.x
