@@ -68,11 +68,11 @@ from dataclasses import dataclass
 from typing import Any
 
 from regfb_codegen.core.escape import c_comment
-from regfb_codegen.emit.pyemit import (
-    _FAST_TEMPLATES,
-    _REJECTED,
-    _STRUCTURAL,
-    _ops,
+from regfb_codegen.emit.ops import (
+    ARITHMETIC_OPS,
+    REJECTED_OPS,
+    STRUCTURAL_OPS,
+    casadi_ops,
     check_identifier,
     op_name,
 )
@@ -147,13 +147,13 @@ _EXPRESSIONS: dict[str, str] = {
     "OR": "({R})({0} != {Z} || {1} != {Z})",
 }
 
-if set(MATH_FUNCTIONS) | set(_EXPRESSIONS) != set(_FAST_TEMPLATES):  # pragma: no cover
-    raise ImportError("cemit and pyemit disagree on the supported CasADi operations")
+if set(MATH_FUNCTIONS) | set(_EXPRESSIONS) != set(ARITHMETIC_OPS):  # pragma: no cover
+    raise ImportError("cemit does not translate exactly regfb_codegen.emit.ops.ARITHMETIC_OPS")
 
 
 def _supported_ops() -> frozenset[int]:
-    ops = _ops()
-    return frozenset(ops[k] for k in (*MATH_FUNCTIONS, *_EXPRESSIONS, *_STRUCTURAL) if k in ops)
+    ops = casadi_ops()
+    return frozenset(ops[k] for k in (*MATH_FUNCTIONS, *_EXPRESSIONS, *STRUCTURAL_OPS) if k in ops)
 
 
 #: CasADi operation codes (``casadi.OP_*``) :func:`emit` translates (the same as pyemit's).
@@ -281,26 +281,26 @@ def decode(f: Any, name: str | None = None, description: str = "") -> CFunction:
         )
     if f.has_free():
         raise GenerationError(f"function {f.name()!r} has free variables: {f.get_free()}")
-    names = {v: k for k, v in _ops().items()}
+    names = {v: k for k, v in casadi_ops().items()}
     instructions = []
     top = 0
     for k in range(f.n_instructions()):
         op = f.instruction_id(k)
         op_key = names.get(op)
-        if op_key in _REJECTED:
+        if op_key in REJECTED_OPS:
             raise GenerationError(
                 f"function {f.name()!r}: operation OP_{op_key} (instruction {k}): "
-                f"{_REJECTED[op_key]}"
+                f"{REJECTED_OPS[op_key]}"
             )
         if op_key is None or (
             op_key not in MATH_FUNCTIONS
             and op_key not in _EXPRESSIONS
-            and op_key not in _STRUCTURAL
+            and op_key not in STRUCTURAL_OPS
         ):
             raise GenerationError(
                 f"function {f.name()!r}: unsupported CasADi operation {op_name(op)} (code {op}) "
                 f"at instruction {k}; cemit supports "
-                + ", ".join(sorted([*MATH_FUNCTIONS, *_EXPRESSIONS]) + list(_STRUCTURAL))
+                + ", ".join(sorted([*MATH_FUNCTIONS, *_EXPRESSIONS]) + list(STRUCTURAL_OPS))
             )
         ins = tuple(int(i) for i in f.instruction_input(k))
         outs = tuple(int(i) for i in f.instruction_output(k))

@@ -48,11 +48,18 @@ operators return ``1.0``/``0.0`` with C truthiness (NaN is true); ``if_else_zero
 from __future__ import annotations
 
 import keyword
-import re
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from regfb_codegen.core.escape import py_docstring
+from regfb_codegen.emit.ops import (
+    ARITHMETIC_OPS,
+    REJECTED_OPS,
+    STRUCTURAL_OPS,
+    casadi_ops,
+    check_identifier,
+    op_name,
+)
 from regfb_codegen.errors import GenerationError
 
 __all__ = [
@@ -65,12 +72,6 @@ __all__ = [
     "compile_function",
     "check_identifier",
 ]
-
-
-def _ops() -> dict[str, int]:
-    import casadi
-
-    return {k[3:]: getattr(casadi, k) for k in dir(casadi) if k.startswith("OP_")}
 
 
 #: Input checks shared by the emitted functions, the generated ctypes binding and
@@ -470,84 +471,17 @@ _IEEE_TEMPLATES: dict[str, str] = dict(
     REMAINDER="_remainder_ieee({0}, {1})",
 )
 
-#: Operations handled besides the templated arithmetic.
-_STRUCTURAL = ("CONST", "INPUT", "OUTPUT")
-
-#: Operations CasADi can put in an SX algorithm but that have no C99 (or Python) counterpart in
-#: the generated code, with the reason given in the error.
-_REJECTED = {
-    "ERFINV": "erfinv has no C99 counterpart (CasADi's C code would not compile)",
-    "PARAMETER": "SX free parameters are not supported",
-    "CALL": "calls to other functions inside an SX function are not supported; build the "
-    "function with inlined expressions",
-    "PRINTME": "printme nodes are debugging aids and are not supported",
-}
+if set(_FAST_TEMPLATES) != set(ARITHMETIC_OPS):  # pragma: no cover
+    raise ImportError("pyemit does not translate exactly regfb_codegen.emit.ops.ARITHMETIC_OPS")
 
 
 def _supported_ops() -> frozenset[int]:
-    ops = _ops()
-    return frozenset(ops[k] for k in (*_FAST_TEMPLATES, *_STRUCTURAL) if k in ops)
+    ops = casadi_ops()
+    return frozenset(ops[k] for k in (*_FAST_TEMPLATES, *STRUCTURAL_OPS) if k in ops)
 
 
 #: CasADi operation codes (``casadi.OP_*``) :func:`emit_function` can translate.
 SUPPORTED_OPS: frozenset[int] = _supported_ops()
-
-
-def op_name(op: int) -> str:
-    """Name of a CasADi operation code, e.g. ``op_name(casadi.OP_ADD) == "OP_ADD"``.
-
-    Parameters
-    ----------
-    op : int
-        A ``casadi.OP_*`` value.
-
-    Returns
-    -------
-    str
-        ``"OP_<NAME>"``, or ``"OP_<op>"`` when CasADi has no such code.
-    """
-    for k, v in _ops().items():
-        if v == op:
-            return "OP_" + k
-    return f"OP_{op}"
-
-
-_INTERNAL_NAME = re.compile(r"^[awr]\d+(_\d+)?$")
-
-
-def check_identifier(name: str, what: str) -> str:
-    """Check that ``name`` can be a parameter name in emitted Python and C code.
-
-    Parameters
-    ----------
-    name : str
-        Input or output name (``f.name_in(i)`` / ``f.name_out(i)``).
-    what : str
-        What the name belongs to, for the error message.
-
-    Returns
-    -------
-    str
-        ``name`` unchanged.
-
-    Raises
-    ------
-    GenerationError
-        When the name is not an ASCII identifier starting with a letter, ends with ``_``, is a
-        Python keyword or clashes with a name used inside emitted code.
-    """
-    if (
-        not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", name)
-        or name.endswith("_")
-        or keyword.iskeyword(name)
-        or _INTERNAL_NAME.match(name)
-    ):
-        raise GenerationError(
-            f"{what}: name {name!r} cannot be used in generated code (expected an identifier "
-            "[A-Za-z][A-Za-z0-9_]* not ending in '_', not a keyword and not of the form "
-            "a1_2, r1_2, w12)"
-        )
-    return name
 
 
 def _literal(value: float) -> str:
@@ -573,23 +507,23 @@ class _Algorithm:
             )
         if f.has_free():
             raise GenerationError(f"function {f.name()!r} has free variables: {f.get_free()}")
-        ops = _ops()
+        ops = casadi_ops()
         names = {v: k for k, v in ops.items()}
         self.f = f
         self.instructions: list[tuple[str, tuple[int, ...], tuple[int, ...], float]] = []
         for k in range(f.n_instructions()):
             op = f.instruction_id(k)
             name = names.get(op)
-            if name in _REJECTED:
+            if name in REJECTED_OPS:
                 raise GenerationError(
                     f"function {f.name()!r}: operation OP_{name} (instruction {k}): "
-                    f"{_REJECTED[name]}"
+                    f"{REJECTED_OPS[name]}"
                 )
-            if name is None or (name not in _FAST_TEMPLATES and name not in _STRUCTURAL):
+            if name is None or (name not in _FAST_TEMPLATES and name not in STRUCTURAL_OPS):
                 raise GenerationError(
                     f"function {f.name()!r}: unsupported CasADi operation {op_name(op)} "
                     f"(code {op}) at instruction {k}; pyemit supports "
-                    + ", ".join(sorted(_FAST_TEMPLATES) + list(_STRUCTURAL))
+                    + ", ".join(sorted(_FAST_TEMPLATES) + list(STRUCTURAL_OPS))
                 )
             const = f.instruction_constant(k) if name == "CONST" else 0.0
             self.instructions.append(
