@@ -25,7 +25,6 @@ LIMITS = {"module": 800, "class": 400, "function": 120}
 #: (kind, "path:qualified name" or "path" for modules) -> reason
 EXCEPTIONS: dict[tuple[str, str], str] = {
     ("class", "regfb_codegen/checks/lint.py:_Lint"): "not split yet",
-    ("class", "regfb_codegen/emit/codegen.py:_Renderer"): "not split yet",
     ("class", "regfb_codegen/load/loader.py:_Builder"): "not split yet",
     ("function", "regfb_codegen/checks/analyze.py:analyze"): "not split yet",
     ("function", "regfb_codegen/model/build.py:build"): "not split yet",
@@ -35,8 +34,6 @@ EXCEPTIONS: dict[tuple[str, str], str] = {
     ("function", "regfb_codegen/tools/bench.py:_bench_spec"): "not split yet",
     ("function", "regfb_codegen/tools/plotting.py:plot_result"): "not split yet",
     ("module", "regfb_codegen/checks/lint.py"): "not split yet",
-    ("module", "regfb_codegen/emit/codegen.py"): "not split yet",
-    ("module", "regfb_codegen/emit/pyemit.py"): "not split yet",
     ("module", "regfb_codegen/load/loader.py"): "not split yet",
     ("module", "regfb_codegen/run/simulation.py"): "not split yet",
     ("module", "regfb_codegen/tools/bench.py"): "not split yet",

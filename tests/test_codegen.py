@@ -28,7 +28,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from regfb_codegen.emit import codegen, pyemit
+from regfb_codegen.emit import codegen, output, pyemit, text
 from regfb_codegen.errors import GenerationError
 from regfb_codegen.model import GENERATED_FUNCTIONS, Model
 from regfb_codegen.run import backends
@@ -509,7 +509,7 @@ def test_generate_is_atomic(model, tmp_path, monkeypatch):
     changed = make_model(gain=5.0)
     assert codegen.check(changed, out)  # the changed model differs from the folder
     calls = {"n": 0}
-    real_write = codegen._write_file
+    real_write = output._write_file
 
     def failing_write(path, data):
         calls["n"] += 1
@@ -517,13 +517,13 @@ def test_generate_is_atomic(model, tmp_path, monkeypatch):
             raise OSError("disk full (simulated)")
         real_write(path, data)
 
-    monkeypatch.setattr(codegen, "_write_file", failing_write)
+    monkeypatch.setattr(output, "_write_file", failing_write)
     with pytest.raises(GenerationError, match="disk full"):
         codegen.generate(changed, out)
     after = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
     assert after == before
     assert sorted(p.name for p in out.parent.iterdir()) == ["fake_spec"]  # no leftovers
-    monkeypatch.setattr(codegen, "_write_file", real_write)
+    monkeypatch.setattr(output, "_write_file", real_write)
     codegen.generate(changed, out)
     assert codegen.check(changed, out) == []
     assert sorted(p.name for p in out.parent.iterdir()) == ["fake_spec"]
@@ -635,7 +635,7 @@ def test_ctypes_checks_lengths(generated):
 def test_template_env_and_version():
     env = codegen.template_env()
     assert env.get_template("c_header.h.j2") is not None
-    root = codegen._templates_root()
+    root = text.templates_root()
     assert root.joinpath("python_module.py.j2").is_file()
     assert isinstance(codegen.generator_version(), str) and codegen.generator_version()
 

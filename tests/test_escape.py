@@ -61,7 +61,7 @@ from regfb_codegen.core.reserved import (
     prefix_problem,
 )
 from regfb_codegen.emit import codegen
-from regfb_codegen.emit.pyemit import _format_docstring
+from regfb_codegen.emit.pyemit import format_docstring
 from regfb_codegen.errors import ExpressionError, GenerationError, SpecError
 from regfb_codegen.load import loader as _spec_loader
 
@@ -660,7 +660,7 @@ def _python_checks(text: str) -> None:
     exec(compile(f'X = """{py_docstring(text)}"""\n'.encode(), "<doc>", "exec"), ns)
     assert ns["X"] == text
     # the docstring of a generated function: valid source, runs nothing
-    src = "def f():\n" + "\n".join(_format_docstring("Doc.\n" + text, "    ")) + "\n    return 1\n"
+    src = "def f():\n" + "\n".join(format_docstring("Doc.\n" + text, "    ")) + "\n    return 1\n"
     ns = {}
     exec(compile(src.encode(), "<doc>", "exec"), ns)
     assert ns["f"]() == 1 and ns["f"].__doc__.startswith("Doc.")

@@ -27,7 +27,7 @@ from pathlib import Path
 import pytest
 
 from regfb_codegen import build, load_spec
-from regfb_codegen.emit import codegen
+from regfb_codegen.emit import codegen, output
 from regfb_codegen.errors import GenerationError, OutputRefused, OutputWarning
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -446,7 +446,7 @@ def test_write_failure_leaves_regfb_folder_as_it_was(files, files_float, tmp_pat
     write_by_hand(out, files_float)
     write_by_hand(out, {"notes.txt": b"mine\n"})
     before = tree(tmp_path)
-    real = codegen._write_file
+    real = output._write_file
     calls = []
 
     def failing(path, data):
@@ -455,7 +455,7 @@ def test_write_failure_leaves_regfb_folder_as_it_was(files, files_float, tmp_pat
             raise OSError(28, "No space left on device (simulated)")
         real(path, data)
 
-    monkeypatch.setattr(codegen, "_write_file", failing)
+    monkeypatch.setattr(output, "_write_file", failing)
     with pytest.raises(GenerationError, match="No space left"):
         codegen.write_files(files, out)
     assert tree(tmp_path) == before
@@ -465,7 +465,7 @@ def test_write_failure_in_a_new_folder_leaves_nothing(files, tmp_path, monkeypat
     def failing(path, data):
         raise OSError(5, "Input/output error (simulated)")
 
-    monkeypatch.setattr(codegen, "_write_file", failing)
+    monkeypatch.setattr(output, "_write_file", failing)
     with pytest.raises(GenerationError):
         codegen.write_files(files, tmp_path / "new" / "deeper" / "g")
     assert os.listdir(tmp_path) == []  # the parents it created are gone too
@@ -511,7 +511,7 @@ def test_check_hostile_entries(case, files, tmp_path):
     else:
         with open(p, "wb") as fh:
             fh.truncate(64 * 2**30)  # 64 GiB, sparse: reading it would exhaust memory
-    assert _run_bounded(lambda: codegen._differences(files, out)) == [expected]
+    assert _run_bounded(lambda: output.differences(files, out)) == [expected]
 
 
 def test_check_on_the_command_line_with_fifo_and_dev_zero(files, tmp_path):

@@ -71,6 +71,7 @@ __all__ = [
     "emit_module",
     "compile_function",
     "check_identifier",
+    "format_docstring",
 ]
 
 
@@ -634,9 +635,22 @@ def _py_type(rows: int, cols: int) -> str:
     return f"sequence of {rows * cols} float ({rows} x {cols}, column-major)"
 
 
-def _format_docstring(doc: str, indent: str) -> list[str]:
-    """Lines of a triple-quoted docstring whose value is ``doc`` (stripped of surrounding line
-    breaks; escaped with :func:`regfb_codegen.escape.py_docstring`, so it cannot end early)."""
+def format_docstring(doc: str, indent: str) -> list[str]:
+    """Lines of a triple-quoted docstring whose value is ``doc``.
+
+    Parameters
+    ----------
+    doc : str
+        The docstring's value (surrounding line breaks are stripped; escaped with
+        :func:`regfb_codegen.core.escape.py_docstring`, so it cannot end early).
+    indent : str
+        Prefix of every line.
+
+    Returns
+    -------
+    list of str
+        The source lines, the quotes included.
+    """
     body = py_docstring(doc.strip("\n")).split("\n")
     if len(body) == 1:
         return [f'{indent}"""{body[0]}"""']
@@ -681,7 +695,7 @@ def emit_function(f: Any, name: str | None = None, *, docstring: str | None = No
     scalars = alg.scalar_args()
     ieee_name = f"_{name}_ieee"
     lines = [f"def {name}({', '.join(alg.in_names)}):"]
-    lines += _format_docstring(doc, ind)
+    lines += format_docstring(doc, ind)
     lines += alg.unpack(name, ind)
     call_ieee = f"{ieee_name}({', '.join(scalars)})"
     if fast:
@@ -732,7 +746,7 @@ def emit_module(
     parts = []
     if header:
         parts.append(header.rstrip("\n") + "\n")
-    parts.append("\n".join(_format_docstring(docstring, "")) + "\n")
+    parts.append("\n".join(format_docstring(docstring, "")) + "\n")
     parts.append(f"__all__ = {[n for n, _ in items]!r}\n")
     parts.append(RUNTIME)
     for n, f in items:

@@ -44,7 +44,9 @@ from typing import Any, Literal
 
 import numpy as np
 
+from regfb_codegen.emit.context import RenderContext
 from regfb_codegen.emit.pyemit import INPUT_CHECKS
+from regfb_codegen.emit.registry import render_writer
 from regfb_codegen.errors import GenerationError, ToolError
 from regfb_codegen.model.model import GENERATED_FUNCTIONS, gains_mode, generated_names
 
@@ -318,23 +320,6 @@ def _temp_dir() -> Path:
     return Path(d)
 
 
-_RENDERERS: dict[int, tuple[Any, Any]] = {}
-
-
-def _renderer(model: Any) -> Any:
-    """The (cached) renderer of ``model``; parts are rendered once per process."""
-    from regfb_codegen.emit.codegen import _Renderer
-
-    hit = _RENDERERS.get(id(model))
-    if hit is not None and hit[0] is model:
-        return hit[1]
-    renderer = _Renderer(model)
-    if len(_RENDERERS) >= 8:
-        _RENDERERS.pop(next(iter(_RENDERERS)))
-    _RENDERERS[id(model)] = (model, renderer)
-    return renderer
-
-
 def _stale(directory: Path, files: dict[str, bytes]) -> bool | None:
     if not directory.is_dir():
         return None
@@ -392,11 +377,11 @@ def load_backend(
         calls = {n: _symbolic_call(model.functions[n], s) for n, s in sigs.items()}
         return Backend(kind, model, calls)
 
-    r = _renderer(model)
-    prefix = r.prefix
+    ctx = RenderContext.for_model(model)  # each part rendered once per process and model
+    prefix = ctx.prefix
     if kind == "python":
         name = f"{prefix}.py"
-        wanted = r.python_module
+        wanted = render_writer(ctx, "python_module")[name]
         on_disk = directory / name
         stale = _stale(directory, {name: wanted})
         if stale is False:
@@ -408,23 +393,24 @@ def load_backend(
         calls = {n: _python_call(getattr(module, n), s) for n, s in sigs.items()}
         return Backend(kind, model, calls, location=path, stale=stale)
 
-    c_files = r.c_files
+    c_files = {name: data for writer in ("c_api", "c_core", "firmware")
+               for name, data in render_writer(ctx, writer).items()}
     sources = {
         n: c_files[n]
         for n in (f"{prefix}.c", f"{prefix}.h", f"{prefix}_core.c", f"{prefix}_core.h",
                   f"{prefix}_fw.c", f"{prefix}_fw.h")
         if n in c_files
     }
-    sources[f"{prefix}_ctypes.py"] = r.ctypes_module
+    sources[f"{prefix}_ctypes.py"] = render_writer(ctx, "ctypes_module")[f"{prefix}_ctypes.py"]
     stale = _stale(directory, sources)
-    if r.is_regfb_model:  # the sampled closed loop in C (not a file of the generated folder)
-        sources[f"{prefix}_sim.c"] = r.sim_source
+    if ctx.is_regfb_model:  # the sampled closed loop in C (not a file of the generated folder)
+        sources[f"{prefix}_sim.c"] = render_writer(ctx, "sim_source")[f"{prefix}_sim.c"]
     folder = _compile_library(prefix, sources)
     module = _load_module(folder / f"{prefix}_ctypes.py", f"regfb_generated_{prefix}_ctypes")
     library = module.Library(folder / f"lib{prefix}.so")
     calls = {n: _c_call(library.fast(n), s) for n, s in sigs.items()}
     backend = Backend(kind, model, calls, location=Path(library.path), stale=stale)
-    if r.is_regfb_model:
+    if ctx.is_regfb_model:
         backend.sampled_loop = SampledLoop(Path(library.path), prefix, model)
     return backend
 
