@@ -16,8 +16,8 @@ import json
 from collections.abc import Mapping
 from typing import Any
 
+from regfb_codegen.emit import firmware_report
 from regfb_codegen.emit.context import RenderContext
-from regfb_codegen.emit.firmware_report import measure_controller
 from regfb_codegen.emit.output import MANIFEST
 from regfb_codegen.emit.provenance import environment_record
 
@@ -63,8 +63,9 @@ def manifest(ctx: RenderContext, files: Mapping[str, bytes]) -> bytes:
     }
     record["environment"] = environment_record()  # recorded, not compared (provenance)
     if ctx.is_regfb_model:
-        # reads the top-level C sources only (P.c, P_core.c, P_fw.c and their headers)
-        record["cortex_m4"] = measure_controller(dict(files), ctx.prefix)
+        # reads the top-level C sources only (P.c, P_core.c, P_fw.c and their headers); looked
+        # up at call time, so that regfb_codegen.tools.bench can time it by replacing it
+        record["cortex_m4"] = firmware_report.measure_controller(dict(files), ctx.prefix)
     return (json.dumps(record, indent=2, sort_keys=True) + "\n").encode("utf-8")
 
 
