@@ -110,7 +110,7 @@ class RenderContext:
         """
         if key not in self._memo:
             self._memo[key] = compute()
-        return self._memo[key]  # type: ignore[no-any-return]
+        return self._memo[key]
 
     # -- the functions ----------------------------------------------------------------------
     @cached_property

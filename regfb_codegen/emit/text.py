@@ -47,7 +47,7 @@ def generator_version() -> str:
         The version string.
     """
     try:
-        from regfb_codegen._version import __version__  # type: ignore[attr-defined]
+        from regfb_codegen._version import __version__
 
         return str(__version__)
     except ImportError:

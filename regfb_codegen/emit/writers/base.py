@@ -119,7 +119,7 @@ def render_template(ctx: RenderContext, template: str, context: Mapping[str, Any
         The file, UTF-8.
     """
     env = ctx.cached("template_env", template_env)
-    return env.get_template(template).render(context).encode("utf-8")  # type: ignore[no-any-return]
+    return env.get_template(template).render(context).encode("utf-8")
 
 
 def template_writer(name: str, rows: Sequence[TemplateRow], *, folder: bool = True) -> Writer:
