@@ -7,3 +7,5 @@ fill templates are rows of ``(template, path pattern, applies)``
 (:class:`~regfb_codegen.emit.writers.base.TemplateRow`). :mod:`regfb_codegen.emit.registry`
 lists them in order.
 """
+
+__all__: list[str] = []  # the modules are the API: each exports its WRITER / CHECK
