@@ -20,6 +20,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "Link",
     "DHLink",
+    "JointEffects",
     "Robot",
     "FeaturePoint",
     "Camera",
@@ -86,6 +87,25 @@ class DHLink:
 
 
 @dataclass(frozen=True)
+class JointEffects:
+    """Actuator and friction effects of one joint (docs/spec.md, ``robot.joints``;
+    docs/theory.md, "Friction and armature"). Every field ``None``: the effect is absent.
+
+    ``viscous`` [N m s/rad] ``F_v``, ``coulomb`` [N m] ``F_c``: the friction torque
+    ``F_v qd + F_c sgn(qd)`` (for a prismatic joint N s/m and N). ``coulomb_smoothing`` [rad/s]
+    ``v_s``: ``sgn(qd) = tanh(qd / v_s)``; ``None`` (only in the simulated plant) is the exact
+    ``sign(qd)`` with ``sign(0) = 0``. ``armature`` [kg m^2] ``gear^2 J_rotor``, added to the
+    diagonal of ``M(q)``. In ``robot.joints`` a given key (even ``0``) makes the effect part of
+    the model: one regressor column and one adapted parameter (55) per effect and joint.
+    """
+
+    viscous: float | None = None
+    coulomb: float | None = None
+    coulomb_smoothing: float | None = None
+    armature: float | None = None
+
+
+@dataclass(frozen=True)
 class Robot:
     """The robot: ``kind`` is ``"planar"`` (revolute joints about z, links in the x-y plane) or
     ``"dh"`` (a spatial serial chain in standard Denavit-Hartenberg parameters).
@@ -105,6 +125,8 @@ class Robot:
     gravity: tuple[float, ...]  # [m/s^2]; (0, 0) for a horizontal SCARA
     base: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     torque_limits: tuple[float, ...] | None = None  # [N m], one per joint
+    #: per-joint friction and armature of the model (``None``: a rigid, frictionless model)
+    joints: tuple[JointEffects, ...] | None = None
 
     @property
     def n(self) -> int:
@@ -413,7 +435,8 @@ class Simulation:
     """Simulation set-up: true plant, initial state, duration, control rate and tolerances.
 
     ``sensor_x`` / ``sensor_r``: sensor models of x and r (``None``: the controller uses the
-    model's prediction from q, as without sensors)."""
+    model's prediction from q, as without sensors). ``plant_joints``: the plant's joint effects
+    (``simulation.plant.joints``)."""
 
     plant: tuple[PlantLink, ...]
     q0: Vec
@@ -428,6 +451,9 @@ class Simulation:
     checks: tuple[tuple[str, float], ...] = ()
     sensor_x: Sensor | None = None
     sensor_r: Sensor | None = None
+    #: per-joint friction and armature of the simulated plant (``None``: rigid, frictionless);
+    #: default the model's ``robot.joints`` with the exact ``sign(qd)`` for Coulomb friction
+    plant_joints: tuple[JointEffects, ...] | None = None
 
 
 @dataclass(frozen=True)

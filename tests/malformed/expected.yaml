@@ -309,3 +309,27 @@ steps_too_many.yaml:
   key: simulation.duration
   line: 77
   message: 'at most 500,000 control steps, found 1,000,000,000,000,000 (duration x rate_hz = 1e+12 s x 1000 Hz; docs/spec.md, Limits)'
+joints_wrong_length.yaml:
+  key: robot.joints
+  line: 13
+  message: 'expected a list of 2 joint mappings (one per joint: 2 joints), found a list of 1 entry'
+joints_coulomb_no_smoothing.yaml:
+  key: robot.joints[0].coulomb
+  line: 14
+  message: needs 'coulomb_smoothing' [rad/s], the velocity scale v_s of its smooth sign
+joints_armature_and_rotor.yaml:
+  key: robot.joints[1].rotor_inertia
+  line: 15
+  message: give either 'armature' or 'rotor_inertia' with 'gear'
+joints_gear_negative.yaml:
+  key: robot.joints[0].gear
+  line: 14
+  message: expected a number with gear > 0, found -50
+plant_joints_unknown_key.yaml:
+  key: simulation.plant.joints[0].stiction
+  line: 77
+  message: "unknown key 'stiction' (allowed: viscous, coulomb, coulomb_smoothing, armature, rotor_inertia, gear)"
+plant_mapping_unknown_key.yaml:
+  key: simulation.plant.link
+  line: 73
+  message: "unknown key 'link' (did you mean 'links'?"

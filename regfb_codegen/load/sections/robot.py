@@ -17,9 +17,12 @@ from regfb_codegen.core.limits import MAX_LINKS
 from regfb_codegen.load.checker import Checker
 from regfb_codegen.load.messages import fmt
 from regfb_codegen.load.state import LoadState
-from regfb_codegen.spec.types import DHLink, Link, Robot
+from regfb_codegen.spec.types import DHLink, JointEffects, Link, Robot
 
-__all__ = ["KEY", "read", "inertial3", "pair"]
+__all__ = ["KEY", "read", "inertial3", "pair", "joint_effects"]
+
+#: The keys of one entry of ``robot.joints`` / ``simulation.plant.joints``.
+JOINT_KEYS = ("viscous", "coulomb", "coulomb_smoothing", "armature", "rotor_inertia", "gear")
 
 #: The top-level key this module reads.
 KEY = "robot"
@@ -50,7 +53,8 @@ def read(value: Any, chk: Checker, state: LoadState) -> Robot:
     c = chk
     kind0 = value.get("kind") if isinstance(value, dict) else None
     optional = ("base",) if kind0 == "dh" else ()
-    m = c.mapping(value, "robot", ("kind", "links", "gravity"), (*optional, "torque_limits"))
+    m = c.mapping(value, "robot", ("kind", "links", "gravity"),
+                  (*optional, "torque_limits", "joints"))
     kind = c.choice(m["kind"], "robot.kind", ("planar", "dh"))
     state.robot_kind = kind
     links_raw = c.list_(m["links"], "robot.links", what="link mappings", min_length=1)
@@ -73,7 +77,8 @@ def read(value: Any, chk: Checker, state: LoadState) -> Robot:
             base = (*xyz, *rpy)
         state.n = len(dh_links)
         state.robot_obj = Robot(kind="dh", links=dh_links, gravity=gravity, base=base,
-                                torque_limits=_torque_limits(chk, state, m))
+                                torque_limits=_torque_limits(chk, state, m),
+                                joints=_joints(chk, state, m))
         return state.robot_obj
     links = []
     for i, item in enumerate(links_raw):
@@ -90,7 +95,8 @@ def read(value: Any, chk: Checker, state: LoadState) -> Robot:
     gravity = pair(chk, m["gravity"], "robot.gravity", "gravity")
     state.n = len(links)
     state.robot_obj = Robot(kind=kind, links=tuple(links),  # type: ignore[arg-type]
-                            gravity=gravity, torque_limits=_torque_limits(chk, state, m))
+                            gravity=gravity, torque_limits=_torque_limits(chk, state, m),
+                            joints=_joints(chk, state, m))
     return state.robot_obj
 
 
@@ -101,6 +107,88 @@ def _torque_limits(chk: Checker, state: LoadState, m: dict[str, Any]) -> tuple[f
     return chk.vector(m["torque_limits"], "robot.torque_limits", "torque_limits",
                       length=state.n, gt=0,
                       why=f" (one torque limit [N m] per joint: {state.n} joints)")
+
+
+def _joints(chk: Checker, state: LoadState,
+            m: dict[str, Any]) -> tuple[JointEffects, ...] | None:
+    """``robot.joints``: the model's friction and armature, one entry per joint (optional)."""
+    if "joints" not in m:
+        return None
+    return joint_effects(chk, m["joints"], "robot.joints", state.n, model=True)
+
+
+def joint_effects(chk: Checker, value: Any, path: str, n: int, *,
+                  model: bool) -> tuple[JointEffects, ...]:
+    """Per-joint friction and armature (``robot.joints`` or ``simulation.plant.joints``).
+
+    Each entry is a mapping with the optional keys ``viscous`` [N m s/rad] (>= 0), ``coulomb``
+    [N m] (>= 0), ``coulomb_smoothing`` [rad/s] (> 0: ``sgn(qd) = tanh(qd / v_s)``; required
+    with ``coulomb`` in the model, whose regressor uses the smooth form; absent in the plant:
+    the exact ``sign(qd)``), and ``armature`` [kg m^2] (>= 0) or ``rotor_inertia`` [kg m^2]
+    (> 0) with ``gear`` (> 0), giving ``armature = gear^2 rotor_inertia``.
+
+    Parameters
+    ----------
+    chk : Checker
+        Locates and raises the errors.
+    value : Any
+        The plain YAML data (a list of ``n`` mappings).
+    path : str
+        Its key path.
+    n : int
+        The number of joints.
+    model : bool
+        ``True`` for ``robot.joints`` (``coulomb`` needs ``coulomb_smoothing``).
+
+    Returns
+    -------
+    tuple of JointEffects
+        One per joint.
+
+    Raises
+    ------
+    SpecError
+        For the first problem, located at its key.
+    """
+    c = chk
+    items = c.list_(value, path, what="joint mappings", length=n,
+                    why=f" (one per joint: {n} joints)")
+    out = []
+    for i, item in enumerate(items):
+        p = f"{path}[{i}]"
+        jm = c.mapping(item, p, (), JOINT_KEYS, " (the friction and armature of a joint)")
+
+        def num(key: str, *, gt: float | None = None, ge: float | None = None,
+                _jm: dict[str, Any] = jm, _p: str = p) -> float | None:
+            if key not in _jm:
+                return None
+            return c.number(_jm[key], f"{_p}.{key}", key, gt=gt, ge=ge)
+
+        viscous, coulomb = num("viscous", ge=0), num("coulomb", ge=0)
+        smoothing = num("coulomb_smoothing", gt=0)
+        if smoothing is not None and coulomb is None:
+            raise c.error(f"{p}.coulomb_smoothing", "a smoothing velocity needs 'coulomb' in "
+                          "the same joint; remove this key or give 'coulomb'")
+        if model and coulomb is not None and smoothing is None:
+            raise c.error(f"{p}.coulomb", "the model's Coulomb friction needs "
+                          "'coulomb_smoothing' [rad/s], the velocity scale v_s of its smooth "
+                          "sign tanh(qd_r / v_s) in the regressor")
+        armature = num("armature", ge=0)
+        rotor, gear = num("rotor_inertia", gt=0), num("gear", gt=0)
+        if armature is not None and (rotor is not None or gear is not None):
+            key = "rotor_inertia" if rotor is not None else "gear"
+            raise c.error(f"{p}.{key}", "give either 'armature' or 'rotor_inertia' with "
+                          "'gear' (armature = gear^2 rotor_inertia), not both")
+        if (rotor is None) != (gear is None):
+            have, need = ("rotor_inertia", "gear") if rotor is not None else ("gear",
+                                                                            "rotor_inertia")
+            raise c.error(f"{p}.{have}", f"'{have}' needs '{need}' in the same joint "
+                          "(armature = gear^2 rotor_inertia)")
+        if rotor is not None and gear is not None:
+            armature = gear * gear * rotor
+        out.append(JointEffects(viscous=viscous, coulomb=coulomb, coulomb_smoothing=smoothing,
+                                armature=armature))
+    return tuple(out)
 
 
 def _dh_link(chk: Checker, value: Any, p: str) -> DHLink:

@@ -24,10 +24,17 @@ from regfb_codegen.core.limits import (
 )
 from regfb_codegen.load.checker import Checker
 from regfb_codegen.load.messages import describe, fmt
-from regfb_codegen.load.sections.robot import inertial3, pair
+from regfb_codegen.load.sections.robot import inertial3, joint_effects, pair
 from regfb_codegen.load.sections.task import read_camera
 from regfb_codegen.load.state import LoadState
-from regfb_codegen.spec.types import PlantLink, Robot, Sensor, SensorRegion, Simulation
+from regfb_codegen.spec.types import (
+    JointEffects,
+    PlantLink,
+    Robot,
+    Sensor,
+    SensorRegion,
+    Simulation,
+)
 
 __all__ = ["KEY", "read", "CHECK_KEYS"]
 
@@ -78,7 +85,7 @@ def read(value: Any, chk: Checker, state: LoadState) -> Simulation:
     )
     n = state.n
     why = f" (one per joint: {n} joints)"
-    plant = _plant(chk, m, state.robot_obj, n, why)
+    plant, plant_joints = _plant(chk, m, state.robot_obj, n, why)
     q0 = c.vector(m["q0"], "simulation.q0", "q0", length=n, why=why)
     qd0 = (
         c.vector(m["qd0"], "simulation.qd0", "qd0", length=n, why=why)
@@ -110,6 +117,7 @@ def read(value: Any, chk: Checker, state: LoadState) -> Simulation:
         sensor_r=sensors.get("r"),
         checks=tuple(checks),
         plant=plant,
+        plant_joints=plant_joints,
         q0=q0,
         qd0=qd0,
         duration=duration,
@@ -121,16 +129,39 @@ def read(value: Any, chk: Checker, state: LoadState) -> Simulation:
     )
 
 
-def _plant(chk: Checker, m: dict[str, Any], robot: Robot, n: int,
-           why: str) -> tuple[PlantLink, ...]:
-    """``simulation.plant``: the true link parameters, one per joint (default: the robot's)."""
+def _plant(chk: Checker, m: dict[str, Any], robot: Robot, n: int, why: str) -> tuple[
+        tuple[PlantLink, ...], tuple[JointEffects, ...] | None]:
+    """``simulation.plant``: the true link parameters, one per joint (default: the robot's),
+    as a list, or a mapping ``{links, joints}`` that also gives the joints' friction and
+    armature (default: the robot's, with the exact ``sign(qd)`` for Coulomb friction)."""
     c = chk
-    if "plant" not in m:
-        return tuple(PlantLink(mass=k.mass, com=k.com, inertia=k.inertia) for k in robot.links)
-    items = c.list_(m["plant"], "simulation.plant", what="plant links", length=n, why=why)
+    joints = (None if robot.joints is None else
+              tuple(JointEffects(viscous=j.viscous, coulomb=j.coulomb, armature=j.armature)
+                    for j in robot.joints))
+    links: Any = None  # the YAML data of the links, None: the robot's
+    if "plant" in m and isinstance(m["plant"], dict):
+        pm = c.mapping(m["plant"], "simulation.plant", (), ("links", "joints"),
+                       " (the true links and joints of the simulated robot)")
+        if "joints" in pm:
+            joints = joint_effects(chk, pm["joints"], "simulation.plant.joints", n, model=False)
+        if "links" in pm:
+            links = ("simulation.plant.links", pm["links"])
+    elif "plant" in m:
+        links = ("simulation.plant", m["plant"])
+    if links is None:
+        return tuple(PlantLink(mass=k.mass, com=k.com, inertia=k.inertia)
+                     for k in robot.links), joints
+    return _plant_links(chk, links[1], links[0], robot, n, why), joints
+
+
+def _plant_links(chk: Checker, value: Any, path: str, robot: Robot, n: int,
+                 why: str) -> tuple[PlantLink, ...]:
+    """The true link parameters (``simulation.plant`` or ``simulation.plant.links``)."""
+    c = chk
+    items = c.list_(value, path, what="plant links", length=n, why=why)
     plant = []
     for i, item in enumerate(items):
-        p = f"simulation.plant[{i}]"
+        p = f"{path}[{i}]"
         pm = c.mapping(item, p, ("mass", "com", "inertia"), what=" (a plant link)")
         if robot.kind == "dh":
             mass, com, inertia = inertial3(chk, pm, p)

@@ -9,11 +9,12 @@ of ``theta_hat`` is the number of base parameters found here.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
 
+from regfb_codegen.model.law.friction import JointModel, joint_model, joint_terms
 from regfb_codegen.model.linalg import small_inverse
 from regfb_codegen.spec.types import Spec
 from regfb_codegen.symbolic.robot import (
@@ -49,6 +50,8 @@ class RobotDynamics:
     regressor: ca.Function
     dynamics: ca.Function
     plant: ca.Function
+    #: the joint friction and armature entries of ``pi`` (``None``: rigid and frictionless)
+    joints: JointModel | None = None
 
     @property
     def p(self) -> int:
@@ -65,6 +68,11 @@ def robot_dynamics(spec: Spec, dh_formulation: str | None = None) -> RobotDynami
     of :func:`~regfb_codegen.symbolic.robot.base_parameters` (docs/theory.md, deviation 6). For a DH chain the plant's ``C(q, qd) qd + g`` is the
     Newton-Euler expression at ``qd_r = qd``, ``qdd_r = 0`` (one recursion) and ``M`` is inverted
     by ``ca.solve`` beyond 3 joints; elsewhere ``M`` by the adjugate.
+
+    With joint effects (``robot.joints``, ``simulation.plant.joints``;
+    :mod:`~regfb_codegen.model.law.friction`) ``pi`` gains their entries, ``M`` the armature,
+    the regressor the model's columns and the plant ``F_v qd + F_c sgn(qd)`` on the right side;
+    without them every function is built exactly as before.
 
     Parameters
     ----------
@@ -90,6 +98,16 @@ def robot_dynamics(spec: Spec, dh_formulation: str | None = None) -> RobotDynami
     else:  # pragma: no cover - the loader admits planar and dh only
         raise spec.error("robot.kind", f"unsupported robot kind {robot.kind!r}")
     assert dyn.tau is not None  # both formulations return the tau they were built from
+    rigid_tau = dyn.tau
+    friction = ca.SX.zeros(n)
+    jm = joint_model(spec)
+    if jm is not None:
+        jt = joint_terms(jm, n, dyn.qd, dyn.qd_r, dyn.qdd_r)
+        tau_ext = dyn.tau + jt.tau_model
+        dyn = replace(dyn, pi=ca.vertcat(dyn.pi, jt.pj), M=dyn.M + ca.diag(jt.armature),
+                      Y=ca.horzcat(dyn.Y, ca.jacobian(jt.tau_model, jt.pj)), tau=tau_ext)
+        pi_names = (*pi_names, *jm.names)
+        friction = jt.friction
     keep, K, theta_names = base_parameters(dyn, pi_names)
     p = len(keep)
     Yb = dyn.Y[:, keep]
@@ -104,10 +122,12 @@ def robot_dynamics(spec: Spec, dh_formulation: str | None = None) -> RobotDynami
         # C(q, qd) qd + g as the Newton-Euler expression at qd_r = qd, qdd_r = 0: one recursion,
         # 2,141 operations for the 6-DOF spec instead of 6,021 for C qd + g with the AD'd C (the
         # plant: 4,396 instead of 8,273, equal to 4e-16)
-        rhs_dyn = tau_in - ca.substitute(dyn.tau, ca.vertcat(dyn.qd_r, dyn.qdd_r),
+        rhs_dyn = tau_in - ca.substitute(rigid_tau, ca.vertcat(dyn.qd_r, dyn.qdd_r),
                                          ca.vertcat(dyn.qd, ca.SX.zeros(n)))
     else:
         rhs_dyn = tau_in - ca.mtimes(dyn.C, dyn.qd) - dyn.g
+    if jm is not None:
+        rhs_dyn = rhs_dyn - friction  # the plant's F_v qd + F_c sgn(qd)
     if spatial and n > 3:
         qdd = ca.solve(dyn.M, rhs_dyn)
     else:
@@ -120,4 +140,4 @@ def robot_dynamics(spec: Spec, dh_formulation: str | None = None) -> RobotDynami
         E[j, a] = 1.0
     return RobotDynamics(dyn=dyn, tau=dyn.tau, spatial=spatial, pi_names=pi_names, keep=keep, K=K,
                          theta_names=theta_names, E=E, regressor=f_reg, dynamics=f_dyn,
-                         plant=f_plant)
+                         plant=f_plant, joints=jm)

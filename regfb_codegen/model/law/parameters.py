@@ -2,7 +2,9 @@
 
 The standard inertial parameters ``pi`` of the spec's links (nominal) and of the simulated plant
 (true) map to base parameters by ``theta = K pi`` (docs/theory.md, deviation 6); ``theta_hat(0)``
-is the nominal one unless the spec gives it.
+is the nominal one unless the spec gives it. With joint effects
+(:mod:`~regfb_codegen.model.law.friction`) ``pi`` continues with their entries: the model's
+values of ``robot.joints`` (nominal; 0 for an effect only the plant has) and the plant's.
 """
 
 from __future__ import annotations
@@ -56,6 +58,9 @@ def parameters(spec: Spec, robot: RobotDynamics) -> Parameters:
                                          else standard_parameters)
     pi_nom = std(spec.robot.links)
     pi_true = std(spec.simulation.plant)
+    if robot.joints is not None:
+        pi_nom = np.concatenate([pi_nom, np.array(robot.joints.nominal, dtype=float)])
+        pi_true = np.concatenate([pi_true, np.array(robot.joints.true, dtype=float)])
     if spec.adaptation.theta0 is None:
         theta0 = matvec(K, pi_nom)
     else:
