@@ -301,9 +301,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     metrics["files"] = [str(out / f"{stem}.npz"), str(out / f"{stem}.csv"), str(png)]
     metrics["checks_failed"] = failed
     if args.json:
-        from regfb_codegen.run.simulation import _jsonable
+        from regfb_codegen.run.results import jsonable
 
-        print(json.dumps(_jsonable(metrics), sort_keys=True))
+        print(json.dumps(jsonable(metrics), sort_keys=True))
     else:
         for k in sorted(metrics):
             print(f"{k:>32}: {metrics[k]}")

@@ -27,18 +27,12 @@ EXCEPTIONS: dict[tuple[str, str], str] = {
     ("class", "regfb_codegen/checks/lint.py:_Lint"): "not split yet",
     ("class", "regfb_codegen/emit/codegen.py:_Renderer"): "not split yet",
     ("class", "regfb_codegen/load/loader.py:_Builder"): "not split yet",
-    ("function", "regfb_codegen/checks/analyze.py:analyze"): "not split yet",
     ("function", "regfb_codegen/model/build.py:build"): "not split yet",
-    ("function", "regfb_codegen/run/simulation.py:compute_metrics"): "not split yet",
-    ("function", "regfb_codegen/run/simulation.py:simulate"): "not split yet",
-    ("function", "regfb_codegen/symbolic/matching.py:resolve_match"): "not split yet",
     ("function", "regfb_codegen/tools/bench.py:_bench_spec"): "not split yet",
-    ("function", "regfb_codegen/tools/plotting.py:plot_result"): "not split yet",
     ("module", "regfb_codegen/checks/lint.py"): "not split yet",
     ("module", "regfb_codegen/emit/codegen.py"): "not split yet",
     ("module", "regfb_codegen/emit/pyemit.py"): "not split yet",
     ("module", "regfb_codegen/load/loader.py"): "not split yet",
-    ("module", "regfb_codegen/run/simulation.py"): "not split yet",
     ("module", "regfb_codegen/tools/bench.py"): "not split yet",
 }
 

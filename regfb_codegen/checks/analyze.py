@@ -71,7 +71,8 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
@@ -417,108 +418,47 @@ def _run(model: Any, reg_law: ca.Function, x_d: np.ndarray,
 
 def analyze(model: Any, *, t0: float = 0.0, rate_hz: float | None = None,
             verify: bool = True) -> dict[str, Any]:
-    """Linearize the frozen-goal closed loop and check the sampled-data prediction
-    (see the module docstring). Returns a JSON-ready dict."""
-    n, nx, p = model.n, model.nx, model.p
-    F = model.functions
+    """Linearize the frozen-goal closed loop and check the sampled-data prediction.
+
+    Parameters
+    ----------
+    model : Model
+        The built model.
+    t0 : float, optional
+        Time at which the trajectory is frozen [s].
+    rate_hz : float, optional
+        Control rate; default ``spec.simulation.rate_hz``.
+    verify : bool, optional
+        Run the nonlinear sampled verification runs (see the module docstring).
+
+    Returns
+    -------
+    dict
+        The JSON-ready report (see the module docstring).
+    """
+    n, nx = model.n, model.nx
     rate = float(model.spec.simulation.rate_hz if rate_hz is None else rate_hz)
     T_spec = 1.0 / rate
     reg = law(model, t0=t0)
     theta = np.asarray(model.theta_true, dtype=float)
-    pi = np.asarray(model.pi_true, dtype=float)
     gl = goal(model, t0)
     q_star, Jx = gl["q"], gl["J_x"]
-    zero = np.zeros(n)
-    tau_star = np.asarray(reg(q_star, zero, theta)[0]).ravel()
-    qdd_star = np.asarray(F["plant"](q_star, zero, tau_star, pi)).ravel()
-
-    # plant Jacobians (A, B) at the goal, controller gain K per orthant
-    zs, us = ca.SX.sym("z", 2 * n), ca.SX.sym("tau", n)
-    f_pl = ca.vertcat(zs[n:], F["plant"](zs[:n], zs[n:], us, pi))
-    jac_pl = ca.Function("jac_plant", [zs, us], [ca.jacobian(f_pl, zs), ca.jacobian(f_pl, us)])
-    A, B = (np.asarray(v) for v in jac_pl(np.concatenate([q_star, zero]), tau_star))
-    tau_z = reg(zs[:n], zs[n:], theta)[0]
-    jac_k = ca.Function("jac_law", [zs], [ca.jacobian(tau_z, zs)])
-    Jp = np.linalg.pinv(Jx)
-    if nx > 10:
-        from regfb_codegen.errors import SpecError
-
-        raise SpecError(f"regfb analyze enumerates the 2^dim x orthants of x - x_d: at most "
-                        f"dim x = 10, found {nx} (feature points x coordinates)",
-                        file=getattr(model.spec, "file", None))
-    orthants = list(itertools.product((0, 1), repeat=nx))
-    Ks = []
-    dq_goal = Jp @ (-ORTHANT_EPS * np.ones(nx) / math.sqrt(nx))  # inside the all-lower orthant
-    for bits in orthants:
-        sig = np.array([1.0 if b else -1.0 for b in bits])
-        dq = Jp @ (ORTHANT_EPS * sig / math.sqrt(nx))
-        Ks.append(np.asarray(jac_k(np.concatenate([q_star + dq, zero]))))
-    # orthant index: bit k (value 1 << k) set = axis k upper; itertools.product puts axis 0 first
-    order = [sum(b << k for k, b in enumerate(bits)) for bits in orthants]
-    Ks_by_index = [None] * len(orthants)
-    for i, idx in enumerate(order):
-        Ks_by_index[idx] = Ks[i]
-    # what AD returns at x = x_d exactly: every axis on its lower side (x_k <= x_dk)
-    K_goal = Ks_by_index[0]
-
-    # marginal modes (self-motion of a redundant arm): zero poles common to the orthants
-    ev0 = np.linalg.eigvals(A + B @ K_goal)
-    scale = max(1.0, float(np.max(np.abs(ev0))))
-    marginal = int(np.sum(np.abs(ev0) < 1e-9 * scale))
-    proj = None
-    if marginal:
-        import scipy.linalg
-
-        w, vl, vr = scipy.linalg.eig(A + B @ K_goal, left=True, right=True)
-        sel = np.argsort(np.abs(w))[:marginal]
-        V, W = vr[:, sel], vl[:, sel]
-        proj = np.real(np.eye(2 * n) - V @ np.linalg.solve(W.conj().T @ V, W.conj().T))
-
-    def rho_of(K: np.ndarray) -> Any:
-        def fun(T: float) -> float:
-            Ad, Bd = _c2d(A, B, T)
-            return _rho(Ad + Bd @ K, marginal)
-        return fun
-
-    # power-iteration horizon: 10 time constants of the slowest (non-marginal) pole
-    slow = []
-    for K in Ks_by_index:
-        ev = np.linalg.eigvals(A + B @ K)
-        ev = ev[np.argsort(np.abs(ev))][marginal:]
-        slow.append(float(np.min(np.abs(ev.real))) if ev.size else 1.0)
-    horizon = 10.0 / max(min(slow), 1e-3)
-
-    def maps(T: float) -> np.ndarray:
-        Ad, Bd = _c2d(A, B, T)
-        return np.stack([Ad + Bd @ K for K in Ks_by_index])
-
-    def switched(T: float) -> float:
-        mats = maps(T)
-        steps = int(min(40_000, max(1_000, math.ceil(horizon / T))))
-        return _switched_growth(mats, Jx, n, steps=steps, proj=proj)
+    tau_star = np.asarray(reg(q_star, np.zeros(n), theta)[0]).ravel()
+    qdd_star = np.asarray(model.functions["plant"](q_star, np.zeros(n), tau_star,
+                                                   np.asarray(model.pi_true, dtype=float))).ravel()
+    A, B = _plant_jacobians(model, q_star, tau_star)
+    orthants, Ks, Ks_by_index, dq_goal = _orthant_gains(model, reg, q_star, Jx, theta)
+    K_goal = Ks_by_index[0]  # what AD returns at x = x_d exactly: every axis on its lower side
+    loop = _ConeWiseLoop.at_goal(A, B, Ks_by_index, K_goal, Jx, n)
 
     T_cap = 10.0
-    per = []
-    for bits, K in zip(orthants, Ks, strict=True):
-        d = _damp(A + B @ K, marginal)
-        fun = rho_of(K)
-        d.update(sides=_orthant_label(bits), spectral_radius=fun(T_spec),
-                 max_stable_period_s=_first_crossing(fun, T_spec, T_cap))
-        per.append(d)
-    goal_d = _damp(A + B @ K_goal, marginal)
-    T_goal = _first_crossing(rho_of(K_goal), T_spec, T_cap)
-    T_switched = _first_crossing(switched, T_spec, T_cap)
+    per = _orthant_table(loop, orthants, Ks, T_spec, T_cap)
+    goal_d = _damp(A + B @ K_goal, loop.marginal)
+    T_goal = _first_crossing(loop.rho_of(K_goal), T_spec, T_cap)
+    T_switched = _first_crossing(loop.switched, T_spec, T_cap)
     T_every = [o["max_stable_period_s"] for o in per]
     T_every_min = None if any(v is None for v in T_every) else min(T_every)
-
-    # with the estimate as a state: z = (q, qd, theta_hat), goal linearization (all lower)
-    zf = ca.SX.sym("zf", 2 * n + p)
-    tau_f, thd_f = reg(zf[:n], zf[n:2 * n], zf[2 * n:])
-    f_full = ca.vertcat(zf[n:2 * n], F["plant"](zf[:n], zf[n:2 * n], tau_f, pi), thd_f)
-    A_full = np.asarray(ca.Function("jf", [zf], [ca.jacobian(f_full, zf)])(
-        np.concatenate([q_star + dq_goal, zero, theta])))
-    ev_full = np.linalg.eigvals(A_full)
-    adapt_marginal = int(np.sum(np.abs(ev_full) < 1e-9 * max(1.0, float(np.max(np.abs(ev_full))))))
+    ev_full, adapt_marginal = _adaptation_poles(model, reg, q_star + dq_goal, theta)
 
     out: dict[str, Any] = {
         "spec": model.name,
@@ -540,11 +480,11 @@ def analyze(model: Any, *, t0: float = 0.0, rate_hz: float | None = None,
         "continuous_stable": bool(all(o["stable"] for o in per) and goal_d["stable"]),
         "poles_with_adaptation": _poles_json(ev_full),
         "adaptation_marginal_modes": adapt_marginal,
-        "marginal_modes": marginal,
+        "marginal_modes": loop.marginal,
         "spectral_radius": max(o["spectral_radius"] for o in per),
-        "spectral_radius_goal_linearization": rho_of(K_goal)(T_spec),
-        "switched_growth_factor": switched(T_spec),
-        "power_iteration_horizon_s": horizon,
+        "spectral_radius_goal_linearization": loop.rho_of(K_goal)(T_spec),
+        "switched_growth_factor": loop.switched(T_spec),
+        "power_iteration_horizon_s": loop.horizon,
         "max_stable_period_s": T_switched,
         "max_stable_rate_hz": None if not T_switched else 1.0 / T_switched,
         "max_stable_period_s_goal_linearization": T_goal,
@@ -555,8 +495,146 @@ def analyze(model: Any, *, t0: float = 0.0, rate_hz: float | None = None,
     }
     if verify:
         out["verification"] = _verify(model, reg, q_star, gl["x_d"], Jx, theta, T_spec,
-                                      T_switched, T_every_min, switched, maps)
+                                      T_switched, T_every_min, loop.switched, loop.maps)
     return out
+
+
+def _plant_jacobians(model: Any, q_star: np.ndarray,
+                     tau_star: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, B)``: the true plant's Jacobians in the state ``(q, q-dot)`` and in tau at rest at
+    ``q_star`` under ``tau_star``."""
+    n = model.n
+    pi = np.asarray(model.pi_true, dtype=float)
+    zs, us = ca.SX.sym("z", 2 * n), ca.SX.sym("tau", n)
+    f_pl = ca.vertcat(zs[n:], model.functions["plant"](zs[:n], zs[n:], us, pi))
+    jac_pl = ca.Function("jac_plant", [zs, us], [ca.jacobian(f_pl, zs), ca.jacobian(f_pl, us)])
+    A, B = (np.asarray(v) for v in jac_pl(np.concatenate([q_star, np.zeros(n)]), tau_star))
+    return A, B
+
+
+def _orthant_gains(model: Any, reg: ca.Function, q_star: np.ndarray, Jx: np.ndarray,
+                   theta: np.ndarray) -> tuple[list[tuple[int, ...]], list[np.ndarray],
+                                               list[np.ndarray], np.ndarray]:
+    """The controller gain ``K = d tau / d (q, q-dot)`` on each side of the kink at the goal.
+
+    Returns ``(orthants, Ks, Ks_by_index, dq_goal)``: the orthants of ``x - x_d`` (bits, 1 =
+    upper side, in ``itertools.product`` order), the one-sided gain of each, the same gains by
+    orthant index (bit k, value ``1 << k``, set = axis k upper) and the joint offset into the
+    all-lower orthant.
+    """
+    n, nx = model.n, model.nx
+    zs = ca.SX.sym("z", 2 * n)
+    tau_z = reg(zs[:n], zs[n:], theta)[0]
+    jac_k = ca.Function("jac_law", [zs], [ca.jacobian(tau_z, zs)])
+    Jp = np.linalg.pinv(Jx)
+    if nx > 10:
+        from regfb_codegen.errors import SpecError
+
+        raise SpecError(f"regfb analyze enumerates the 2^dim x orthants of x - x_d: at most "
+                        f"dim x = 10, found {nx} (feature points x coordinates)",
+                        file=getattr(model.spec, "file", None))
+    orthants = list(itertools.product((0, 1), repeat=nx))
+    Ks = []
+    dq_goal = Jp @ (-ORTHANT_EPS * np.ones(nx) / math.sqrt(nx))  # inside the all-lower orthant
+    zero = np.zeros(n)
+    for bits in orthants:
+        sig = np.array([1.0 if b else -1.0 for b in bits])
+        dq = Jp @ (ORTHANT_EPS * sig / math.sqrt(nx))
+        Ks.append(np.asarray(jac_k(np.concatenate([q_star + dq, zero]))))
+    # orthant index: bit k (value 1 << k) set = axis k upper; itertools.product puts axis 0 first
+    order = [sum(b << k for k, b in enumerate(bits)) for bits in orthants]
+    Ks_by_index: list[np.ndarray] = [np.empty(0)] * len(orthants)
+    for i, idx in enumerate(order):
+        Ks_by_index[idx] = Ks[i]
+    return orthants, Ks, Ks_by_index, dq_goal
+
+
+@dataclass
+class _ConeWiseLoop:
+    """The sampled cone-wise linear loop near the goal: plant ``(A, B)`` under zero-order hold,
+    one gain per orthant, the marginal (self-motion) modes projected out."""
+
+    A: np.ndarray
+    B: np.ndarray
+    Ks_by_index: list[np.ndarray]
+    Jx: np.ndarray
+    n: int
+    marginal: int
+    proj: np.ndarray | None
+    horizon: float
+
+    @classmethod
+    def at_goal(cls, A: np.ndarray, B: np.ndarray, Ks_by_index: list[np.ndarray],
+                K_goal: np.ndarray, Jx: np.ndarray, n: int) -> _ConeWiseLoop:
+        """The loop with its marginal modes (zero poles of the goal linearization, common to the
+        orthants) and its power-iteration horizon (10 time constants of the slowest
+        non-marginal pole over the orthants)."""
+        ev0 = np.linalg.eigvals(A + B @ K_goal)
+        scale = max(1.0, float(np.max(np.abs(ev0))))
+        marginal = int(np.sum(np.abs(ev0) < 1e-9 * scale))
+        proj = None
+        if marginal:
+            import scipy.linalg
+
+            w, vl, vr = scipy.linalg.eig(A + B @ K_goal, left=True, right=True)
+            sel = np.argsort(np.abs(w))[:marginal]
+            V, W = vr[:, sel], vl[:, sel]
+            proj = np.real(np.eye(2 * n) - V @ np.linalg.solve(W.conj().T @ V, W.conj().T))
+        slow = []
+        for K in Ks_by_index:
+            ev = np.linalg.eigvals(A + B @ K)
+            ev = ev[np.argsort(np.abs(ev))][marginal:]
+            slow.append(float(np.min(np.abs(ev.real))) if ev.size else 1.0)
+        return cls(A, B, Ks_by_index, Jx, n, marginal, proj, 10.0 / max(min(slow), 1e-3))
+
+    def rho_of(self, K: np.ndarray) -> Callable[[float], float]:
+        """``T -> `` spectral radius of ``Phi(T) + Gamma(T) K`` (marginal modes excluded)."""
+        def fun(T: float) -> float:
+            Ad, Bd = _c2d(self.A, self.B, T)
+            return _rho(Ad + Bd @ K, self.marginal)
+        return fun
+
+    def maps(self, T: float) -> np.ndarray:
+        """The per-orthant sampled maps at period ``T``, by orthant index."""
+        Ad, Bd = _c2d(self.A, self.B, T)
+        return np.stack([Ad + Bd @ K for K in self.Ks_by_index])
+
+    def switched(self, T: float) -> float:
+        """Asymptotic per-sample growth of the switched map at period ``T``."""
+        mats = self.maps(T)
+        steps = int(min(40_000, max(1_000, math.ceil(self.horizon / T))))
+        return _switched_growth(mats, self.Jx, self.n, steps=steps, proj=self.proj)
+
+
+def _orthant_table(loop: _ConeWiseLoop, orthants: Sequence[Sequence[int]],
+                   Ks: Sequence[np.ndarray], T_spec: float, T_cap: float) -> list[dict[str, Any]]:
+    """Per orthant: the continuous poles and damping, the spectral radius at ``T_spec`` and the
+    longest stable period up to ``T_cap``."""
+    per = []
+    for bits, K in zip(orthants, Ks, strict=True):
+        d = _damp(loop.A + loop.B @ K, loop.marginal)
+        fun = loop.rho_of(K)
+        d.update(sides=_orthant_label(bits), spectral_radius=fun(T_spec),
+                 max_stable_period_s=_first_crossing(fun, T_spec, T_cap))
+        per.append(d)
+    return per
+
+
+def _adaptation_poles(model: Any, reg: ca.Function, q: np.ndarray,
+                      theta: np.ndarray) -> tuple[np.ndarray, int]:
+    """Poles of the loop with the estimate as a state, ``z = (q, qd, theta_hat)``, linearized at
+    rest at ``q`` with ``theta_hat = theta``, and how many of them are marginal."""
+    n, p = model.n, model.p
+    pi = np.asarray(model.pi_true, dtype=float)
+    zf = ca.SX.sym("zf", 2 * n + p)
+    tau_f, thd_f = reg(zf[:n], zf[n:2 * n], zf[2 * n:])
+    f_full = ca.vertcat(zf[n:2 * n], model.functions["plant"](zf[:n], zf[n:2 * n], tau_f, pi),
+                        thd_f)
+    A_full = np.asarray(ca.Function("jf", [zf], [ca.jacobian(f_full, zf)])(
+        np.concatenate([q, np.zeros(n), theta])))
+    ev_full = np.linalg.eigvals(A_full)
+    adapt_marginal = int(np.sum(np.abs(ev_full) < 1e-9 * max(1.0, float(np.max(np.abs(ev_full))))))
+    return ev_full, adapt_marginal
 
 
 def _verify(model: Any, reg: ca.Function, q_star: np.ndarray, x_d: np.ndarray,

@@ -155,7 +155,8 @@ class MatchRequest:
 
 
 # ----------------------------------------------------------------------------- sampling
-def superellipse_boundary(center: Sequence[float], semi_axes: Sequence[float], order: int,
+def superellipse_boundary(center: Sequence[float] | np.ndarray,
+                          semi_axes: Sequence[float] | np.ndarray, order: int,
                           count: int) -> np.ndarray:
     """Points of ``sum_k ((x_k - c_k)/a_k)^n = 1``, deterministic: ``count`` equally spaced
     angles (d = 2) or a Fibonacci sphere of ``count`` directions (d = 3), each direction scaled
@@ -318,17 +319,17 @@ def nominal_maps(robot: Robot, r_tv: TaskVariable, x_tv: TaskVariable, feature: 
         return phi, psi, f"{cr.model} camera of r"
     assert cx is not None and cr is not None
 
-    def phi(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def phi_xr(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         p, ok = _unproject_checked(cx, x)
         v, Z = _project(cr, p)
         return v, ok & np.isfinite(Z) & (Z > 0)
 
-    def psi(r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def psi_rx(r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         p, ok = _unproject(cr, r)
         v, Z = _project(cx, p)
         return v, ok & np.isfinite(Z) & (Z > 0)
 
-    return phi, psi, (f"{cr.model} camera of r after the inverse {cx.model} camera of x "
+    return phi_xr, psi_rx, (f"{cr.model} camera of r after the inverse {cx.model} camera of x "
                       "(through the robot plane)")
 
 
@@ -473,6 +474,31 @@ def resolve_match(req: MatchRequest, robot: Robot, r_tv: TaskVariable, x_tv: Tas
         The region the rest of the pipeline sees and the record of how it was derived.
     """
     fk = f"{req.key}.from"
+    i, (c, a, order_x) = _source_of(req, features, listed, error)
+    if r_tv.kind == "joint":
+        return _match_joint(req, robot, x_tv, i, c, a, order_x, error)
+
+    def fail(msg: str) -> Exception:
+        return error(fk, msg)
+
+    phi, psi, how = nominal_maps(robot, r_tv, x_tv, i, fail)
+    img = _image_of_source(req, c, a, order_x, phi, psi, fail)
+    if req.side == "internal":
+        region, detail = _match_internal(req, img, fail)
+    else:
+        region, detail = _match_external(req, img, error)
+    rec = MatchedRegion(key=req.key, source=req.source, level=req.level, margin=_tup(img.m),
+                        absent_extent=_tup(img.h0), nominal_map=how, result=detail,
+                        absolute=req.absolute)
+    return region, rec
+
+
+def _source_of(req: MatchRequest, features: Sequence[Feature], listed: bool,
+               error: ErrorFactory) -> tuple[int, tuple[np.ndarray, np.ndarray, int]]:
+    """The feature index of the entry's ``from`` x-region and that region's ``(center,
+    semi_axes, order)`` at the entry's level; the region must exist and be of the entry's side
+    (Remark 2)."""
+    fk = f"{req.key}.from"
     parsed = parse_source(req.source, features, listed)
     if parsed is None:
         found = (f"'{message_text(req.source)}'" if isinstance(req.source, str)
@@ -486,17 +512,44 @@ def resolve_match(req: MatchRequest, robot: Robot, r_tv: TaskVariable, x_tv: Tas
                     f"{side} region {req.source}")
     ft = features[i]
     reg = ft.external if side == "external" else ft.internal[j]
-    c, a, order_x = _source_geometry(reg, req.level)
+    return i, _source_geometry(reg, req.level)
 
-    if r_tv.kind == "joint":
-        return _match_joint(req, robot, x_tv, i, c, a, order_x, error)
 
-    def fail(msg: str) -> Exception:
-        return error(fk, msg)
+_Map = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 
-    phi, psi, how = nominal_maps(robot, r_tv, x_tv, i, fail)
-    d_x = c.size
-    count = _FIT_DIRECTIONS if d_x == 2 else 4 * _FIT_DIRECTIONS
+
+@dataclass(frozen=True)
+class _SourceImage:
+    """The source x-region (``c``, ``a``, ``order_x``), the nominal maps ``phi`` (x -> r) and
+    ``psi`` (r -> x), the image of the region's boundary in r (``Rb``, ``count`` samples) with its
+    bounds, half-extent ``h0`` and centre ``c0``, and the margin ``m`` with the corners ``M`` of
+    the margin box."""
+
+    c: np.ndarray
+    a: np.ndarray
+    order_x: int
+    count: int
+    phi: _Map
+    psi: _Map
+    Rb: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    h0: np.ndarray
+    c0: np.ndarray
+    m: np.ndarray
+    M: np.ndarray
+
+    @property
+    def d(self) -> int:
+        """Dimension of r."""
+        return int(self.Rb.shape[1])
+
+
+def _image_of_source(req: MatchRequest, c: np.ndarray, a: np.ndarray, order_x: int, phi: _Map,
+                     psi: _Map, fail: Callable[[str], Exception]) -> _SourceImage:
+    """The source region's boundary mapped into r by ``phi``; it must stay on the robot plane
+    (finite)."""
+    count = _FIT_DIRECTIONS if c.size == 2 else 4 * _FIT_DIRECTIONS
     Xb = superellipse_boundary(c, a, order_x, count)
     Rb, ok = phi(Xb)
     if not np.all(ok) or not np.all(np.isfinite(Rb)):
@@ -509,76 +562,91 @@ def resolve_match(req: MatchRequest, robot: Robot, r_tv: TaskVariable, x_tv: Tas
     h0 = 0.5 * (hi - lo)
     c0 = rc[0] if okc[0] else 0.5 * (lo + hi)
     m = np.full(d, req.margin) if req.absolute else req.margin * h0
-    shape = req.shape or ("superellipse" if req.side == "internal" else "box")
-    M = _corners(d) * m
+    return _SourceImage(c=c, a=a, order_x=order_x, count=count, phi=phi, psi=psi, Rb=Rb, lo=lo,
+                        hi=hi, h0=h0, c0=c0, m=m, M=_corners(d) * m)
 
-    if req.side == "internal":
-        order = req.order or order_x
-        P = (Rb[:, None, :] + M[None, :, :]).reshape(-1, d)
-        cr, ar = _containing_superellipse(P, order, 0.5 * (lo + hi), h0)
-        # the check: 8 times as many boundary samples (and the corners of M)
-        Xd = superellipse_boundary(c, a, order_x, _CHECK_FACTOR * count)
-        Rd, okd = phi(Xd)
-        if not np.all(okd):  # pragma: no cover - the coarse samples passed
-            raise fail(f"the boundary of {req.source} reaches the horizon of the robot plane")
-        Pd = (Rd[:, None, :] + M[None, :, :]).reshape(-1, d)
-        worst = float(np.max(row_sums(power(np.abs((Pd - cr) / ar), order))))
-        if worst > 1:
-            ar = ar * crm.pow(worst, 1.0 / order) * (1 + _SAFETY)
-        region: ReachingRegion = SuperellipseRegion(
-            side="internal", k_r=req.k_r, center=_tup(cr), semi_axes=_tup(ar), order=order)
-        detail = f"superellipse of order {order} containing the image of f_I <= 0"
-    else:
-        order = req.order or order_x
 
-        def f_src(X: np.ndarray) -> np.ndarray:
-            return superellipse_value(X, c, a, order_x)
+def _match_internal(req: MatchRequest, img: _SourceImage, fail: Callable[[str], Exception]
+                    ) -> tuple[ReachingRegion, str]:
+    """Internal entry: the smallest superellipse containing the image of ``f_I <= 0`` grown by
+    the margin box, checked on a denser boundary and enlarged until it holds."""
+    d, M = img.d, img.M
+    order = req.order or img.order_x
+    P = (img.Rb[:, None, :] + M[None, :, :]).reshape(-1, d)
+    cr, ar = _containing_superellipse(P, order, 0.5 * (img.lo + img.hi), img.h0)
+    # the check: 8 times as many boundary samples (and the corners of M)
+    Xd = superellipse_boundary(img.c, img.a, img.order_x, _CHECK_FACTOR * img.count)
+    Rd, okd = img.phi(Xd)
+    if not np.all(okd):  # pragma: no cover - the coarse samples passed
+        raise fail(f"the boundary of {req.source} reaches the horizon of the robot plane")
+    Pd = (Rd[:, None, :] + M[None, :, :]).reshape(-1, d)
+    worst = float(np.max(row_sums(power(np.abs((Pd - cr) / ar), order))))
+    if worst > 1:
+        ar = ar * crm.pow(worst, 1.0 / order) * (1 + _SAFETY)
+    region = SuperellipseRegion(side="internal", k_r=req.k_r, center=_tup(cr),
+                                semi_axes=_tup(ar), order=order)
+    return region, f"superellipse of order {order} containing the image of f_I <= 0"
 
-        U = (box_boundary(d, 17 if d == 2 else 9) if shape == "box"
-             else superellipse_boundary(np.zeros(d), np.ones(d), order, count // 8))
 
-        def feasible_points(Rp: np.ndarray) -> bool:
-            Xp, okp = psi(Rp)
-            return bool(np.all(okp) and np.all(f_src(Xp) < 0))
+def _match_external(req: MatchRequest, img: _SourceImage, error: ErrorFactory
+                    ) -> tuple[ReachingRegion, str]:
+    """External entry: the largest box (or superellipse) whose margin-enlarged set lies inside
+    the image of ``f_E < 0``, checked on a denser boundary and shrunk until it holds."""
+    d, m, M = img.d, img.m, img.M
+    order = req.order or img.order_x
+    shape = req.shape or "box"
 
-        def feasible(cc: np.ndarray, hh: np.ndarray, UU: np.ndarray = U) -> bool:
-            if shape == "box":  # the margin-enlarged box [lower - m, upper + m]
-                return feasible_points(cc + (hh + m) * UU)
-            # E + M: the boundary of E moved to every corner of M (E and M convex)
-            E = cc + hh * UU
-            return feasible_points((E[:, None, :] + M[None, :, :]).reshape(-1, d))
+    def f_src(X: np.ndarray) -> np.ndarray:
+        return superellipse_value(X, img.c, img.a, img.order_x)
 
-        fit = _largest_inside(feasible, c0, h0)
-        if fit is None:
-            raise error(f"{req.key}.margin",
-                        f"the margin {_fmt_vec(m)} does not fit inside the image of "
-                        f"{req.source} in r (half-extent {_fmt_vec(h0)}); make it smaller")
-        cr, hr = fit
-        # the check on a denser boundary; shrink until it holds
-        Ud = (box_boundary(d, 1025 if d == 2 else 97) if shape == "box"
-              else superellipse_boundary(np.zeros(d), np.ones(d), order, _CHECK_FACTOR * count))
-        s = 1.0
-        while not feasible(cr, s * hr, Ud):
-            s *= 1 - 1e-4
-            if s < 0.5:  # pragma: no cover - the coarse check passed
-                raise error(fk, f"cannot fit a region inside the image of {req.source}")
-        hr = s * hr * (1 - _SAFETY)
-        if shape == "box":
-            region = BoxRegion(side="external", k_r=req.k_r, center=_tup(cr),
-                               lower=_tup(cr - hr), upper=_tup(cr + hr))
-            detail = "box of Eq. (15) inside the image of f_E < 0"
-        else:
-            from regfb_codegen.core.expr import parse_expression
+    U = (box_boundary(d, 17 if d == 2 else 9) if shape == "box"
+         else superellipse_boundary(np.zeros(d), np.ones(d), order, img.count // 8))
 
-            terms = " + ".join(f"((r{k + 1} - ({float(cr[k])!r}))/{float(hr[k])!r})**{order}"
-                               for k in range(d))
-            text = parse_expression(f"{terms} - 1", [f"r{k + 1}" for k in range(d)]).text
-            region = ExpressionRegion(side="external", k_r=req.k_r, expression=text)
-            detail = f"outside a superellipse of order {order} inside the image of f_E < 0"
-    rec = MatchedRegion(key=req.key, source=req.source, level=req.level, margin=_tup(m),
-                        absent_extent=_tup(h0), nominal_map=how, result=detail,
-                        absolute=req.absolute)
-    return region, rec
+    def feasible_points(Rp: np.ndarray) -> bool:
+        Xp, okp = img.psi(Rp)
+        return bool(np.all(okp) and np.all(f_src(Xp) < 0))
+
+    def feasible(cc: np.ndarray, hh: np.ndarray, UU: np.ndarray = U) -> bool:
+        if shape == "box":  # the margin-enlarged box [lower - m, upper + m]
+            return feasible_points(cc + (hh + m) * UU)
+        # E + M: the boundary of E moved to every corner of M (E and M convex)
+        E = cc + hh * UU
+        return feasible_points((E[:, None, :] + M[None, :, :]).reshape(-1, d))
+
+    fit = _largest_inside(feasible, img.c0, img.h0)
+    if fit is None:
+        raise error(f"{req.key}.margin",
+                    f"the margin {_fmt_vec(m)} does not fit inside the image of "
+                    f"{req.source} in r (half-extent {_fmt_vec(img.h0)}); make it smaller")
+    cr, hr = fit
+    # the check on a denser boundary; shrink until it holds
+    Ud = (box_boundary(d, 1025 if d == 2 else 97) if shape == "box"
+          else superellipse_boundary(np.zeros(d), np.ones(d), order, _CHECK_FACTOR * img.count))
+    s = 1.0
+    while not feasible(cr, s * hr, Ud):
+        s *= 1 - 1e-4
+        if s < 0.5:  # pragma: no cover - the coarse check passed
+            raise error(f"{req.key}.from", f"cannot fit a region inside the image of {req.source}")
+    hr = s * hr * (1 - _SAFETY)
+    return _external_region(req, shape, order, cr, hr)
+
+
+def _external_region(req: MatchRequest, shape: str, order: int, cr: np.ndarray,
+                     hr: np.ndarray) -> tuple[ReachingRegion, str]:
+    """The fitted external region: the box of Eq. (15), or the outside of a superellipse of
+    centre ``cr`` and semi-axes ``hr`` as an expression region."""
+    if shape == "box":
+        region: ReachingRegion = BoxRegion(side="external", k_r=req.k_r, center=_tup(cr),
+                                           lower=_tup(cr - hr), upper=_tup(cr + hr))
+        return region, "box of Eq. (15) inside the image of f_E < 0"
+    from regfb_codegen.core.expr import parse_expression
+
+    d = cr.size
+    terms = " + ".join(f"((r{k + 1} - ({float(cr[k])!r}))/{float(hr[k])!r})**{order}"
+                       for k in range(d))
+    text = parse_expression(f"{terms} - 1", [f"r{k + 1}" for k in range(d)]).text
+    region = ExpressionRegion(side="external", k_r=req.k_r, expression=text)
+    return region, f"outside a superellipse of order {order} inside the image of f_E < 0"
 
 
 def _match_joint(req: MatchRequest, robot: Robot, x_tv: TaskVariable, feature: int,

@@ -100,8 +100,8 @@ def superellipse(
     return ca.sum1(ca.vertcat(*terms)) - 1
 
 
-def superellipse_value(X: np.ndarray, center: Sequence[float], semi_axes: Sequence[float],
-                       order: int) -> np.ndarray:
+def superellipse_value(X: np.ndarray, center: Sequence[float] | np.ndarray,
+                       semi_axes: Sequence[float] | np.ndarray, order: int) -> np.ndarray:
     """Numeric :func:`superellipse` at the rows of ``X`` (shape ``(N, dim)`` or ``(dim,)``):
     ``sum_k ((x_k - c_k) / a_k)^n - 1``."""
     X = np.asarray(X, dtype=float)

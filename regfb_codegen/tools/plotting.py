@@ -18,6 +18,7 @@ than breaking the axis scaling, and the title says so.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -339,9 +340,7 @@ def plot_result(result: Any, model: Any, path_png: str, *, dpi: int = 110) -> st
     # A bare Figure renders PNG with the Agg canvas and leaves pyplot's global state alone.
     from matplotlib.figure import Figure
 
-    spec = model.spec
-    units = mathtext_text(spec.x.units or "")  # the spec's text, never mathtext
-    ulab = f" [{units}]" if units else ""
+    run = _Run.of(result, model)
     r_panel = _separate_r_plane(model)
     fig = Figure(figsize=(13.0, 12.0 if r_panel else 11.0), layout="constrained")
     gs = fig.add_gridspec(3, 3, width_ratios=[1.25, 1.0, 1.0])
@@ -354,113 +353,170 @@ def plot_result(result: Any, model: Any, path_png: str, *, dpi: int = 110) -> st
     ax_act = fig.add_subplot(gs[2, 0:2])
     ax_zoom = fig.add_subplot(gs[2, 2])
 
-    ok = _Drawable()
-    t = np.asarray(result.t, dtype=float)
-    d = result.diagnostics
-    x = ok(np.asarray(d["x"], dtype=float).reshape(t.size, -1))
-    x_d = ok(np.asarray(d["x_d"], dtype=float).reshape(t.size, -1))
-    q = ok(result.q)
-    tau = ok(result.tau)
-    met = result.metrics or {}
-    image = spec.x.kind == "image"
+    _panel_path(ax_path, run)
+    if ax_rpath is not None:
+        _panel_r_path(ax_rpath, run)
+    _panel_error(ax_err, run)
+    _panel_joints(ax_q, run)
+    _panel_torques(ax_tau, run)
+    _panel_lyapunov(ax_V, run)
+    _panels_activity(ax_act, ax_zoom, run)
+    _title(fig, run, (ax_err, ax_q, ax_tau, ax_V, ax_act))
+    fig.savefig(path_png, dpi=dpi, metadata={"Software": None})
+    return path_png
 
-    # (a) path in the plane of x with the regions
-    x_d_end = x_d[-1, :2] if t.size else None
-    q_first = result.q[0] if len(result.q) and np.all(np.isfinite(q[0])) else None
+
+@dataclass
+class _Run:
+    """What the panels draw: the result and model, the samples made drawable (``ok`` counts what
+    it left out), the metrics and the units of x."""
+
+    result: Any
+    model: Any
+    ok: _Drawable
+    t: np.ndarray
+    d: Any
+    x: np.ndarray
+    x_d: np.ndarray
+    q: np.ndarray
+    tau: np.ndarray
+    met: dict[str, Any]
+    units: str
+    ulab: str
+    image: bool
+
+    @classmethod
+    def of(cls, result: Any, model: Any) -> _Run:
+        """The drawable samples of ``result`` (run with ``model``)."""
+        spec = model.spec
+        units = mathtext_text(spec.x.units or "")  # the spec's text, never mathtext
+        ok = _Drawable()
+        t = np.asarray(result.t, dtype=float)
+        d = result.diagnostics
+        x = ok(np.asarray(d["x"], dtype=float).reshape(t.size, -1))
+        x_d = ok(np.asarray(d["x_d"], dtype=float).reshape(t.size, -1))
+        return cls(result=result, model=model, ok=ok, t=t, d=d, x=x, x_d=x_d, q=ok(result.q),
+                   tau=ok(result.tau), met=result.metrics or {}, units=units,
+                   ulab=f" [{units}]" if units else "", image=spec.x.kind == "image")
+
+
+def _panel_path(ax: Any, run: _Run) -> None:
+    """(a) the path in the plane of x with the regions."""
+    result, model, x, t = run.result, run.model, run.x, run.t
+    x_d_end = run.x_d[-1, :2] if t.size else None
+    q_first = result.q[0] if len(result.q) and np.all(np.isfinite(run.q[0])) else None
     for label, pts, kw in region_curves(model, q_first, x_d_end):
-        ax_path.plot(pts[:, 0], pts[:, 1], label=label or None, **{"zorder": 2, **kw})
+        ax.plot(pts[:, 0], pts[:, 1], label=label or None, **{"zorder": 2, **kw})
     nom = _nominal_path(model, result)
     if nom is not None:
-        ax_path.plot(nom[:, 0], nom[:, 1], color="black", lw=0.9, ls="--",
-                     label="nominal trajectory (48)")
-    ax_path.plot(x[:, 0], x[:, 1], color="tab:orange", lw=1.3,
-                 label="image path" if image else "tip path")
+        ax.plot(nom[:, 0], nom[:, 1], color="black", lw=0.9, ls="--",
+                label="nominal trajectory (48)")
+    ax.plot(x[:, 0], x[:, 1], color="tab:orange", lw=1.3,
+            label="image path" if run.image else "tip path")
     if t.size:
-        ax_path.plot(*x[0, :2], "o", color="tab:green", ms=7, label="start")
-        ax_path.plot(*x[-1, :2], "s", color="tab:purple", ms=7, label="end")
-    ax_path.set_aspect("equal", adjustable="datalim")
-    ax_path.set_xlabel(f"$x_1${ulab}")
-    ax_path.set_ylabel(f"$x_2${ulab}")
-    ax_path.set_title("(a) image path and regions" if image else "(a) path of the tool and regions")
-    ax_path.grid(True, lw=0.3)
-    ax_path.legend(loc="best", fontsize=7, framealpha=0.85)
+        ax.plot(*x[0, :2], "o", color="tab:green", ms=7, label="start")
+        ax.plot(*x[-1, :2], "s", color="tab:purple", ms=7, label="end")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel(f"$x_1${run.ulab}")
+    ax.set_ylabel(f"$x_2${run.ulab}")
+    ax.set_title("(a) image path and regions" if run.image else "(a) path of the tool and regions")
+    ax.grid(True, lw=0.3)
+    ax.legend(loc="best", fontsize=7, framealpha=0.85)
 
-    # (a') path of r in its own plane, r-regions and the x-regions seen there
-    if ax_rpath is not None:
-        r_units = mathtext_text(spec.r.units or "")
-        for label, pts, kw in r_region_curves(model):
-            ax_rpath.plot(pts[:, 0], pts[:, 1], label=label or None, **{"zorder": 2, **kw})
-        rp = _r_path(model, np.nan_to_num(q, nan=0.0))
-        if rp is not None:
-            rp = ok(rp)
-            rp[np.isnan(q).any(axis=1)] = np.nan
-            ax_rpath.plot(rp[:, 0], rp[:, 1], color="tab:orange", lw=1.3, label="path of r")
-            ax_rpath.plot(*rp[0, :2], "o", color="tab:green", ms=7)
-            ax_rpath.plot(*rp[-1, :2], "s", color="tab:purple", ms=7)
-        ax_rpath.set_aspect("equal", adjustable="datalim")
-        ax_rpath.set_xlabel(f"$r_1$ [{r_units}]" if r_units else "$r_1$")
-        ax_rpath.set_ylabel(f"$r_2$ [{r_units}]" if r_units else "$r_2$")
-        ax_rpath.set_title("(a') path of r, r-regions and x-regions in the plane of r")
-        ax_rpath.grid(True, lw=0.3)
-        ax_rpath.legend(loc="best", fontsize=7, framealpha=0.85)
 
-    # (b) tracking error, in the units of x
-    err = ok(np.linalg.norm(x - x_d, axis=1))
-    ax_err.semilogy(t, np.maximum(err, 1e-16), color="tab:orange", label=r"$|x - x_d|$ (49)")
+def _panel_r_path(ax: Any, run: _Run) -> None:
+    """(a') the path of r in its own plane, the r-regions and the x-regions seen there."""
+    model, q = run.model, run.q
+    r_units = mathtext_text(model.spec.r.units or "")
+    for label, pts, kw in r_region_curves(model):
+        ax.plot(pts[:, 0], pts[:, 1], label=label or None, **{"zorder": 2, **kw})
+    rp = _r_path(model, np.nan_to_num(q, nan=0.0))
+    if rp is not None:
+        rp = run.ok(rp)
+        rp[np.isnan(q).any(axis=1)] = np.nan
+        ax.plot(rp[:, 0], rp[:, 1], color="tab:orange", lw=1.3, label="path of r")
+        ax.plot(*rp[0, :2], "o", color="tab:green", ms=7)
+        ax.plot(*rp[-1, :2], "s", color="tab:purple", ms=7)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel(f"$r_1$ [{r_units}]" if r_units else "$r_1$")
+    ax.set_ylabel(f"$r_2$ [{r_units}]" if r_units else "$r_2$")
+    ax.set_title("(a') path of r, r-regions and x-regions in the plane of r")
+    ax.grid(True, lw=0.3)
+    ax.legend(loc="best", fontsize=7, framealpha=0.85)
+
+
+def _panel_error(ax: Any, run: _Run) -> None:
+    """(b) the tracking error against x_d (49) and the nominal trajectory (48), in the units of
+    x, with the spec's bound."""
+    t, d, x, units = run.t, run.d, run.x, run.units
+    err = run.ok(np.linalg.norm(x - run.x_d, axis=1))
+    ax.semilogy(t, np.maximum(err, 1e-16), color="tab:orange", label=r"$|x - x_d|$ (49)")
     if "x_d_nominal" in d:
-        xdn = ok(np.asarray(d["x_d_nominal"], dtype=float).reshape(t.size, -1))
-        ax_err.semilogy(t, np.maximum(np.linalg.norm(x - xdn, axis=1), 1e-16), color="gray",
-                        lw=0.8, ls="--", label=r"$|x - x_{d,nom}|$ (48)")
-    bound = dict(getattr(spec.simulation, "checks", ()) or ()).get(
+        xdn = run.ok(np.asarray(d["x_d_nominal"], dtype=float).reshape(t.size, -1))
+        ax.semilogy(t, np.maximum(np.linalg.norm(x - xdn, axis=1), 1e-16), color="gray",
+                    lw=0.8, ls="--", label=r"$|x - x_{d,nom}|$ (48)")
+    bound = dict(getattr(run.model.spec.simulation, "checks", ()) or ()).get(
         "tracking_error_max_last_period")
     if bound is not None:
-        ax_err.axhline(bound, color="k", lw=0.6, ls=":", label=f"check {_fmt_error(bound, units)}")
+        ax.axhline(bound, color="k", lw=0.6, ls=":", label=f"check {_fmt_error(bound, units)}")
     elif units == "m":
-        ax_err.axhline(1e-3, color="k", lw=0.6, ls=":", label="1 mm")
-    ax_err.set_title("(b) tracking error")
-    ax_err.set_xlabel("t [s]")
-    ax_err.set_ylabel(ulab.strip() or "[units of x]")
-    ax_err.grid(True, which="both", lw=0.3)
-    ax_err.legend(fontsize=7)
+        ax.axhline(1e-3, color="k", lw=0.6, ls=":", label="1 mm")
+    ax.set_title("(b) tracking error")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(run.ulab.strip() or "[units of x]")
+    ax.grid(True, which="both", lw=0.3)
+    ax.legend(fontsize=7)
 
-    # (c) joint angles
-    for j in range(q.shape[1]):
-        ax_q.plot(t, q[:, j], label=f"$q_{j + 1}$")
-    ax_q.set_title("(c) joint angles")
-    ax_q.set_xlabel("t [s]")
-    ax_q.set_ylabel("[rad]")
-    ax_q.grid(True, lw=0.3)
-    ax_q.legend(fontsize=7)
 
-    # (d) torques
+def _panel_joints(ax: Any, run: _Run) -> None:
+    """(c) the joint angles."""
+    for j in range(run.q.shape[1]):
+        ax.plot(run.t, run.q[:, j], label=f"$q_{j + 1}$")
+    ax.set_title("(c) joint angles")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("[rad]")
+    ax.grid(True, lw=0.3)
+    ax.legend(fontsize=7)
+
+
+def _panel_torques(ax: Any, run: _Run) -> None:
+    """(d) the joint torques (held between samples in sampled mode)."""
+    t, tau = run.t, run.tau
     for j in range(tau.shape[1]):
-        if result.mode == "sampled":
-            ax_tau.step(t, tau[:, j], where="post", label=rf"$\tau_{j + 1}$")
+        if run.result.mode == "sampled":
+            ax.step(t, tau[:, j], where="post", label=rf"$\tau_{j + 1}$")
         else:
-            ax_tau.plot(t, tau[:, j], label=rf"$\tau_{j + 1}$")
-    ax_tau.set_title("(d) joint torques")
-    ax_tau.set_xlabel("t [s]")
-    ax_tau.set_ylabel("[N m]")
-    ax_tau.grid(True, lw=0.3)
-    ax_tau.legend(fontsize=7)
+            ax.plot(t, tau[:, j], label=rf"$\tau_{j + 1}$")
+    ax.set_title("(d) joint torques")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("[N m]")
+    ax.grid(True, lw=0.3)
+    ax.legend(fontsize=7)
 
-    # (e) Lyapunov function
-    V = ok(np.asarray(d["V"], dtype=float).reshape(-1))
+
+def _panel_lyapunov(ax: Any, run: _Run) -> None:
+    """(e) the Lyapunov function V(t) of Eq. (58)."""
+    V = run.ok(np.asarray(run.d["V"], dtype=float).reshape(-1))
     if np.all(V[np.isfinite(V)] > 0):
-        ax_V.semilogy(t, V, color="tab:blue")
+        ax.semilogy(run.t, V, color="tab:blue")
     else:
-        ax_V.plot(t, V, color="tab:blue")
-    ax_V.set_title(f"(e) V(t) (58); max relative rise {met.get('lyapunov_max_increase', 0):.2g}")
-    ax_V.set_xlabel("t [s]")
-    ax_V.grid(True, which="both", lw=0.3)
+        ax.plot(run.t, V, color="tab:blue")
+    ax.set_title(f"(e) V(t) (58); max relative rise "
+                 f"{run.met.get('lyapunov_max_increase', 0):.2g}")
+    ax.set_xlabel("t [s]")
+    ax.grid(True, which="both", lw=0.3)
 
-    # (f) active feedback, visibility and weight factor; (g) the same over the transition
+
+def _panels_activity(ax_act: Any, ax_zoom: Any, run: _Run) -> None:
+    """(f) which feedback is active, the visibility and the weight factor; (g) the same over
+    the transition."""
+    t, d = run.t, run.d
     r_act = np.asarray(d["r_active"], dtype=float).reshape(-1) > 0.5
     x_act = np.asarray(d.get("x_active", np.zeros_like(t)), dtype=float).reshape(-1) > 0.5
     vis = (np.asarray(d["visible"], dtype=float).reshape(t.size, -1)[:, 0] > 0.5
            if "visible" in d else None)
-    w = ok(np.asarray(d.get("w", np.ones_like(t)), dtype=float).reshape(t.size, -1))
-    tl = met.get("time_left_r_region")
+    w = run.ok(np.asarray(d.get("w", np.ones_like(t)), dtype=float).reshape(t.size, -1))
+    tl = run.met.get("time_left_r_region")
     t_zoom = _transition_end(t, [r_act, x_act] + ([vis] if vis is not None else []))
     for ax, sel, title in ((ax_act, slice(None), "(f) active feedback and weight factor w(t)"),
                            (ax_zoom, t <= t_zoom, f"(g) the transition, t <= {t_zoom:.3g} s")):
@@ -486,21 +542,24 @@ def plot_result(result: Any, model: Any, path_png: str, *, dpi: int = 110) -> st
         ax.grid(True, lw=0.3)
     ax_act.legend(fontsize=7, loc="center right", ncol=2)
 
-    name = getattr(result, "spec_name", "") or getattr(spec, "name", "")
+
+def _title(fig: Any, run: _Run, time_axes: tuple[Any, ...]) -> None:
+    """The figure's title: spec, backend, mode and error; a failed run in red, with its end
+    marked on ``time_axes``; how many values were left out."""
+    result, met, t = run.result, run.met, run.t
+    name = getattr(result, "spec_name", "") or getattr(run.model.spec, "name", "")
     te = met.get("tracking_error_max_last_period")
     sub = f"{name}: backend {result.backend}, {result.mode}"
     if te is not None and np.isfinite(te):
-        sub += f"; max |x - x_d| over the last period {_fmt_error(te, units)}"
+        sub += f"; max |x - x_d| over the last period {_fmt_error(te, run.units)}"
     failed = bool(met.get("diverged")) or met.get("success") is False
     if failed:
         word = "DIVERGED" if met.get("diverged") else "STOPPED EARLY"
         sub += f"\n{word}: {met.get('message', '')}"
         if t.size:
-            for ax in (ax_err, ax_q, ax_tau, ax_V, ax_act):
+            for ax in time_axes:
                 ax.axvline(float(t[-1]), color="red", lw=1.0, ls="--")
-    if ok.hidden:
-        sub += (f"\n{ok.hidden} value(s) not finite or beyond {PLOT_MAX:g} in magnitude are not "
-                "drawn")
-    fig.suptitle(sub, color="red" if failed or ok.hidden else "black")
-    fig.savefig(path_png, dpi=dpi, metadata={"Software": None})
-    return path_png
+    if run.ok.hidden:
+        sub += (f"\n{run.ok.hidden} value(s) not finite or beyond {PLOT_MAX:g} in magnitude are "
+                "not drawn")
+    fig.suptitle(sub, color="red" if failed or run.ok.hidden else "black")
