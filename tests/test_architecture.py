@@ -28,12 +28,10 @@ EXCEPTIONS: dict[tuple[str, str], str] = {
     ("class", "regfb_codegen/emit/codegen.py:_Renderer"): "not split yet",
     ("class", "regfb_codegen/load/loader.py:_Builder"): "not split yet",
     ("function", "regfb_codegen/model/build.py:build"): "not split yet",
-    ("function", "regfb_codegen/tools/bench.py:_bench_spec"): "not split yet",
     ("module", "regfb_codegen/checks/lint.py"): "not split yet",
     ("module", "regfb_codegen/emit/codegen.py"): "not split yet",
     ("module", "regfb_codegen/emit/pyemit.py"): "not split yet",
     ("module", "regfb_codegen/load/loader.py"): "not split yet",
-    ("module", "regfb_codegen/tools/bench.py"): "not split yet",
 }
 
 

@@ -19,11 +19,11 @@ from regfb_codegen.cli import main
 from regfb_codegen.tools.bench import (
     NUMPY_REFERENCE_TOLERANCE,
     REFERENCE_PATH,
-    _load_py,
-    _load_reference,
+    load_reference,
     scaling_markdown,
     scaling_rows,
 )
+from regfb_codegen.tools.bench.common import load_py
 
 ROOT = Path(__file__).resolve().parent.parent
 SPEC = ROOT / "specs" / "paper_5_1_singularity.yaml"
@@ -116,7 +116,7 @@ def test_implementations_agree(result):
 def test_numpy_reference_equals_generated_code():
     """Directly: the hand-written NumPy law against the generated pure-Python module, at
     random states and at states near the singular configuration q2 = 0."""
-    ref, why = _load_reference(SPEC)
+    ref, why = load_reference(SPEC)
     assert ref is not None, why
     model = build(load_spec(SPEC))
     import yaml
@@ -147,9 +147,9 @@ def test_numpy_reference_rejects_other_specs(tmp_path):
     text = SPEC.read_text().replace("gravity: [0.0, 0.0]", "gravity: [0.0, -9.81]")
     path = tmp_path / "gravity.yaml"
     path.write_text(text)
-    ref, why = _load_reference(path)
+    ref, why = load_reference(path)
     assert ref is None and "gravity" in why
-    mod = _load_py(REFERENCE_PATH, "ref_again")
+    mod = load_py(REFERENCE_PATH, "ref_again")
     with pytest.raises(mod.UnsupportedSpec):
         mod.NumpyReference(path)
 
@@ -170,7 +170,12 @@ def test_scaling_table_takes_any_specs(result):
 def test_scaling_variants_are_valid_specs(tmp_path):
     """The specs regfb bench --scaling adds: they load, and have the dimensions the table needs
     (2, 3, 6 joints with the committed specs; 1, 2 and 4 feature points with dim x <= n)."""
-    from regfb_codegen.tools.bench import PLANAR8_POINTS, _elbow_3dof, _read_yaml, scaling_variants
+    from regfb_codegen.tools.bench.variants import (
+        PLANAR8_POINTS,
+        elbow_3dof,
+        read_yaml,
+        scaling_variants,
+    )
 
     paths = scaling_variants(tmp_path)
     specs = {p.stem: load_spec(p) for p in paths}
@@ -179,7 +184,7 @@ def test_scaling_variants_are_valid_specs(tmp_path):
     # the 3-DOF fallback (when the committed elbow spec is absent) is a valid spec too
     import yaml
 
-    doc = _elbow_3dof(_read_yaml(ROOT / "specs" / "dh_6dof_cartesian.yaml"))
+    doc = elbow_3dof(read_yaml(ROOT / "specs" / "dh_6dof_cartesian.yaml"))
     (tmp_path / "dh3.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
     dh3 = load_spec(tmp_path / "dh3.yaml")
     assert dh3.robot.kind == "dh" and dh3.robot.n == 3 and dh3.x.kind == "cartesian"

@@ -557,19 +557,19 @@ def test_operation_cap(p51_model, monkeypatch):
 # bench finds its NumPy reference after a non-editable install
 def test_numpy_reference_is_a_package_module():
     import regfb_codegen
-    from regfb_codegen.tools.bench import REFERENCE_PATH, _load_reference
+    from regfb_codegen.tools.bench import REFERENCE_PATH, load_reference
 
-    assert REFERENCE_PATH.parent == Path(regfb_codegen.__file__).parent
-    ref, why = _load_reference(SPEC)
+    assert REFERENCE_PATH.parent == Path(regfb_codegen.__file__).parent / "checks"
+    ref, why = load_reference(SPEC)
     assert ref is not None, why
 
 
 def test_numpy_reference_missing_fails_the_bench_check(tmp_path, monkeypatch):
-    from regfb_codegen.tools import bench
+    from regfb_codegen.tools.bench import reference
 
-    monkeypatch.setattr(bench, "REFERENCE_PATH", tmp_path / "gone.py")
-    ref, why = bench._load_reference(SPEC)
-    assert ref is None and why.startswith(bench.REFERENCE_MISSING)
+    monkeypatch.setattr(reference, "REFERENCE_PATH", tmp_path / "gone.py")
+    ref, why = reference.load_reference(SPEC)
+    assert ref is None and why.startswith(reference.REFERENCE_MISSING)
 
 
 def test_wheel_install_finds_the_numpy_reference(tmp_path):
@@ -584,15 +584,15 @@ def test_wheel_install_finds_the_numpy_reference(tmp_path):
             "Could not find a version" in p.stderr or "network" in p.stderr.lower()):
         pytest.skip("the build backend (setuptools>=77) cannot be fetched: no index reachable")
     assert p.returncode == 0, p.stderr
-    assert (target / "regfb_codegen" / "numpy_reference.py").is_file()
+    assert (target / "regfb_codegen" / "checks" / "numpy_reference.py").is_file()
     code = ("import sys, regfb_codegen\n"
-            "from regfb_codegen.tools.bench import REFERENCE_PATH, _load_reference\n"
+            "from regfb_codegen.tools.bench import REFERENCE_PATH, load_reference\n"
             "assert regfb_codegen.__file__.startswith(sys.argv[1]), regfb_codegen.__file__\n"
-            "ref, why = _load_reference(sys.argv[2])\n"
+            "ref, why = load_reference(sys.argv[2])\n"
             "assert ref is not None, why\n"
             "print(REFERENCE_PATH)\n")
     env = dict(os.environ, PYTHONPATH=str(target))
     p = subprocess.run([sys.executable, "-c", code, str(target), str(SPEC)], capture_output=True,
                        text=True, cwd=tmp_path, env=env, timeout=600)
     assert p.returncode == 0, p.stderr
-    assert p.stdout.strip() == str(target / "regfb_codegen" / "numpy_reference.py")
+    assert p.stdout.strip() == str(target / "regfb_codegen" / "checks" / "numpy_reference.py")

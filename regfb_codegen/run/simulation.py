@@ -419,8 +419,6 @@ def _controller_call(obj: Any, kind: str, model: Any, sensor: Any = None) -> Cal
     return call
 
 
-
-
 def _run_sampled(model, obj, kind, tgrid, q0, qd0, th0, T, substeps, sensor=None):
     """Zero-order-hold loop (see the module docstring)."""
     loop = getattr(obj, "sampled_loop", None)  # the c backend: the same loop in C
