@@ -152,6 +152,9 @@ class _ControllerOnly:
 
     def __init__(self, backend: Any) -> None:
         self.controller = backend.controller
+        measured = getattr(backend, "controller_measured", None)
+        if measured is not None:  # a spec with simulation.sensors runs the measured law
+            self.controller_measured = measured
 
 
 def bench_spec(spec_path: str | os.PathLike[str], *, quick: bool = False,
