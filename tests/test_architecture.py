@@ -77,3 +77,14 @@ def test_the_import_contract_holds():
     declared = (ROOT / "pyproject.toml").read_text(encoding="utf-8").count(
         "[[tool.importlinter.contracts]]")
     assert "BROKEN" not in res.stdout and res.stdout.count("KEPT") == declared >= 3
+
+
+def test_every_subpackage_ships_in_the_wheel():
+    # pyproject.toml lists the packages explicitly (the templates are mapped from templates/),
+    # so a new stage subpackage must be added there: compare with the folders on disk
+    import tomllib
+
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+                 ["tool"]["setuptools"]["packages"])
+    on_disk = {".".join(p.parent.relative_to(ROOT).parts) for p in PACKAGE.rglob("__init__.py")}
+    assert on_disk | {"regfb_codegen.templates"} == listed

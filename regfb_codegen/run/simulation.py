@@ -115,6 +115,8 @@ class _SymbolicBackend:
         return tau.copy(), thd.copy()
 
     def controller_measured(self, *args):
+        if self._meas is None:
+            raise AttributeError("this model has no controller_measured function")
         tau, thd = self._meas(*args)
         return tau.copy(), thd.copy()
 

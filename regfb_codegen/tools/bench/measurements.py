@@ -89,11 +89,11 @@ def _timed_cm4_measurement() -> Iterator[list[float]]:
         finally:
             spent.append(time.perf_counter() - t0)
 
-    firmware_report.measure_controller = timed  # type: ignore[assignment]
+    firmware_report.measure_controller = timed
     try:
         yield spent
     finally:
-        firmware_report.measure_controller = orig  # type: ignore[assignment]
+        firmware_report.measure_controller = orig
         if no_cache is None:
             os.environ.pop("REGFB_NO_CACHE", None)
         else:
@@ -443,7 +443,7 @@ def _python_paths(b: _Bench, res: dict[str, Any]) -> None:
     binding = {
         "fast_call": time_python(fast, py_states, seconds, reps)[0],
         "library_call": time_python(library.controller, py_states, seconds, reps)[0],
-        "backend_numpy": time_python(cb.controller, np_states, seconds, reps)[0],  # type: ignore[attr-defined]
+        "backend_numpy": time_python(cb.controller, np_states, seconds, reps)[0],
     }
     res["c_python_binding_step_ns"] = binding["fast_call"]
     res["c_python_binding_variants_ns"] = binding
