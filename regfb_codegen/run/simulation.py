@@ -42,6 +42,15 @@ measured r when r is an image (a camera gives it). The diagnostics are then thos
 ``visible`` (and ``r_meas``) are added. In continuous mode the noise is off (white noise has no
 meaning inside an adaptive-step solve).
 
+Joint sensing
+-------------
+With ``simulation.sensing`` (:mod:`regfb_codegen.run.sensing`) the sampled loop's controller reads
+the joint angles through encoders (quantised, with noise), a velocity estimated from their
+differences through a first-order filter, both a whole number of samples late; the Python loop is
+then used, the readings are added to the diagnostics (``q_meas``, ``qd_meas``), and the continuous
+mode ignores it. Without the key, or with every effect off, the runs are those of a spec without
+it, bit for bit.
+
 Torque limits
 -------------
 With ``robot.torque_limits`` in the spec the plant receives each joint's torque clamped to
@@ -73,6 +82,7 @@ import numpy as np
 
 from regfb_codegen.core.numeric import FastFunction
 from regfb_codegen.run.results import SimulationResult, compute_metrics, divergence, jsonable
+from regfb_codegen.run.sensing import joint_encoders
 
 __all__ = [
     "SimulationResult",
@@ -322,6 +332,8 @@ def simulate(model: Any, *, backend: Any = None, mode: str | None = None,
     tt, q, qd, th, tau, thd, steps, ok, msg, meas = run
 
     diag = _diagnostics(model, tt, q, qd, th, meas, sensor)
+    if meas is not None and "q_meas" in meas:  # simulation.sensing: the joint readings
+        diag.update(q_meas=meas["q_meas"], qd_meas=meas["qd_meas"])
     metrics, outcome = _run_metrics(model, tt, {"q": q, "qd": qd, "theta_hat": th, "tau": tau,
                                                 "theta_hat_dot": thd}, diag, ok, msg)
     metrics.update(backend=kind, mode=mode, steps=int(steps), duration=float(tt[-1] if tt.size
@@ -423,8 +435,9 @@ def _controller_call(obj: Any, kind: str, model: Any, sensor: Any = None) -> Cal
 
 def _run_sampled(model, obj, kind, tgrid, q0, qd0, th0, T, substeps, sensor=None):
     """Zero-order-hold loop (see the module docstring)."""
+    encoders = joint_encoders(model, T)  # simulation.sensing; None: the true (q, qd)
     loop = getattr(obj, "sampled_loop", None)  # the c backend: the same loop in C
-    if sensor is None and loop is not None and loop.available:
+    if sensor is None and encoders is None and loop is not None and loop.available:
         N = tgrid.size
         Q, QD, TH, TAU, THD, last = loop(tgrid, q0, qd0, th0, T, substeps, model.pi_true)
         ok = last == N
@@ -434,6 +447,7 @@ def _run_sampled(model, obj, kind, tgrid, q0, qd0, th0, T, substeps, sensor=None
     ctrl = _controller_call(obj, kind, model, sensor)
     limits = torque_limits(model)
     meas_log: list[tuple] = []
+    joint_log: list[tuple[np.ndarray, np.ndarray]] = []
     step = FastFunction(rk4_plant_step(model, T, substeps))
     N = tgrid.size
     n, p = q0.size, th0.size
@@ -443,12 +457,16 @@ def _run_sampled(model, obj, kind, tgrid, q0, qd0, th0, T, substeps, sensor=None
     ok, msg, last, calls = True, "ok", N, 0
     for k in range(N):
         Q[k], QD[k], TH[k] = q, qd, th
+        qc, qdc = q, qd
+        if encoders is not None:
+            qc, qdc = encoders.read(q, qd)
+            joint_log.append((qc, qdc))
         if sensor is None:
-            tau, thd = ctrl(q, qd, tgrid[k], th)
+            tau, thd = ctrl(qc, qdc, tgrid[k], th)
         else:
             meas = sensor.measure(q)
             meas_log.append(meas)
-            tau, thd = ctrl(q, qd, tgrid[k], th, meas)
+            tau, thd = ctrl(qc, qdc, tgrid[k], th, meas)
         calls += 1
         TAU[k], THD[k] = tau, thd
         if not (np.all(np.isfinite(TAU[k])) and np.all(np.isfinite(THD[k]))):
@@ -460,8 +478,12 @@ def _run_sampled(model, obj, kind, tgrid, q0, qd0, th0, T, substeps, sensor=None
             qn, qdn = step(q, qd, TAU[k])
             q, qd = qn.copy(), qdn.copy()
             th = th + T * THD[k]
+    meas = _stack_meas(meas_log[:last]) if sensor is not None else None
+    if encoders is not None:
+        meas = {**(meas or {}), "q_meas": np.array([r[0] for r in joint_log[:last]]),
+                "qd_meas": np.array([r[1] for r in joint_log[:last]])}
     return (tgrid[:last], Q[:last], QD[:last], TH[:last], TAU[:last], THD[:last], calls, ok, msg,
-            _stack_meas(meas_log[:last]) if sensor is not None else None)
+            meas)
 
 
 def _stack_meas(log: list[tuple]) -> dict[str, np.ndarray]:

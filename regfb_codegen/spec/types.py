@@ -42,6 +42,7 @@ __all__ = [
     "PlantLink",
     "SensorRegion",
     "Sensor",
+    "JointSensing",
     "Simulation",
     "Codegen",
     "Spec",
@@ -431,6 +432,33 @@ class Sensor:
 
 
 @dataclass(frozen=True)
+class JointSensing:
+    """The joint sensing of the sampled simulation (``simulation.sensing``; docs/spec.md).
+
+    At sample k the controller reads ``q_m = Delta round((q_k + w_k) / Delta)`` with
+    ``Delta = 2 pi / encoder_counts`` [rad] (``None``: no quantisation) and ``w_k`` white
+    Gaussian noise of standard deviation ``noise_std`` [rad] (seeded with ``seed``); with an
+    encoder, noise or ``velocity_filter_hz`` its ``qd`` is the backward difference of ``q_m``
+    through a first-order low-pass of cut-off ``velocity_filter_hz`` [Hz] (``None``: the raw
+    difference), else the true ``qd``; and both reach it ``delay_samples`` samples late. One entry
+    per joint in ``encoder_counts`` and ``noise_std``.
+    """
+
+    encoder_counts: tuple[int, ...] | None = None
+    velocity_filter_hz: float | None = None
+    delay_samples: int = 0
+    noise_std: tuple[float, ...] | None = None
+    seed: int = 0
+
+    @property
+    def active(self) -> bool:
+        """Whether any effect is on (``False``: the controller reads the true state)."""
+        return (self.encoder_counts is not None or self.velocity_filter_hz is not None
+                or self.delay_samples > 0
+                or (self.noise_std is not None and any(v > 0 for v in self.noise_std)))
+
+
+@dataclass(frozen=True)
 class Simulation:
     """Simulation set-up: true plant, initial state, duration, control rate and tolerances.
 
@@ -454,6 +482,9 @@ class Simulation:
     #: per-joint friction and armature of the simulated plant (``None``: rigid, frictionless);
     #: default the model's ``robot.joints`` with the exact ``sign(qd)`` for Coulomb friction
     plant_joints: tuple[JointEffects, ...] | None = None
+    #: encoder quantisation, velocity estimate, delay and noise of the sampled loop
+    #: (``None``: the controller reads the true state)
+    sensing: JointSensing | None = None
 
 
 @dataclass(frozen=True)

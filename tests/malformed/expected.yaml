@@ -333,3 +333,15 @@ plant_mapping_unknown_key.yaml:
   key: simulation.plant.link
   line: 73
   message: "unknown key 'link' (did you mean 'links'?"
+sensing_encoder_zero.yaml:
+  key: simulation.sensing.encoder_counts
+  line: 78
+  message: expected an integer 1 <= encoder_counts <= 2147483648, found 0
+sensing_delay_fraction.yaml:
+  key: simulation.sensing.delay_samples
+  line: 77
+  message: expected an integer delay_samples >= 0, found 2.5
+sensing_unknown_key.yaml:
+  key: simulation.sensing.velocity_filter
+  line: 77
+  message: "unknown key 'velocity_filter' (did you mean 'velocity_filter_hz'?"

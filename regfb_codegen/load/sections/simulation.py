@@ -1,7 +1,9 @@
-"""Section ``simulation``: the simulated plant and the run set-up (docs/spec.md, ``simulation``
-and ``simulation.sensors``).
+"""Section ``simulation``: the simulated plant and the run set-up (docs/spec.md, ``simulation``,
+``simulation.sensors`` and ``simulation.sensing``).
 
-The plant's true link parameters (default: the nominal robot's), the initial state, the
+The plant's true link parameters (default: the nominal robot's) and joints' friction and
+armature (default: the robot's, ``simulation.plant.joints``), the joint sensing of the sampled
+loop (encoder counts, velocity filter, delay, noise), the initial state, the
 duration and control rate (capped in control steps, as is every trajectory period at that
 rate), the integration tolerances, the mode and backend, upper bounds on run metrics
 (``checks``) and the sensor models of the measured task variables (field of view, occlusions,
@@ -29,6 +31,7 @@ from regfb_codegen.load.sections.task import read_camera
 from regfb_codegen.load.state import LoadState
 from regfb_codegen.spec.types import (
     JointEffects,
+    JointSensing,
     PlantLink,
     Robot,
     Sensor,
@@ -81,7 +84,7 @@ def read(value: Any, chk: Checker, state: LoadState) -> Simulation:
         value,
         "simulation",
         ("q0", "duration", "rate_hz"),
-        ("plant", "qd0", "rtol", "atol", "mode", "backend", "checks", "sensors"),
+        ("plant", "qd0", "rtol", "atol", "mode", "backend", "checks", "sensors", "sensing"),
     )
     n = state.n
     why = f" (one per joint: {n} joints)"
@@ -118,6 +121,7 @@ def read(value: Any, chk: Checker, state: LoadState) -> Simulation:
         checks=tuple(checks),
         plant=plant,
         plant_joints=plant_joints,
+        sensing=_sensing(chk, m["sensing"], n) if "sensing" in m else None,
         q0=q0,
         qd0=qd0,
         duration=duration,
@@ -175,6 +179,46 @@ def _plant_links(chk: Checker, value: Any, path: str, robot: Robot, n: int,
             )
         )
     return tuple(plant)
+
+
+def _per_joint(chk: Checker, value: Any, path: str, n: int) -> list[Any]:
+    """One number for every joint, or a list of ``n`` (the entries still unchecked)."""
+    if isinstance(value, list):
+        return chk.list_(value, path, what="numbers", length=n,
+                         why=f" (one per joint: {n} joints), or one number for all")
+    return [value] * n
+
+
+def _sensing(chk: Checker, value: Any, n: int) -> JointSensing:
+    """``simulation.sensing``: encoder counts, velocity filter, delay and noise of the joint
+    measurements in the sampled loop."""
+    c = chk
+    p = "simulation.sensing"
+    m = c.mapping(value, p, (), ("encoder_counts", "velocity_filter_hz", "delay_samples",
+                                 "noise_std", "seed"), " (the joint sensing of the sampled loop)")
+    counts = None
+    if "encoder_counts" in m:
+        key = f"{p}.encoder_counts"
+        items = _per_joint(chk, m["encoder_counts"], key, n)
+        counts = tuple(c.integer(v, key if not isinstance(m["encoder_counts"], list)
+                                 else f"{key}[{i}]", "encoder_counts", ge=1, le=2**31)
+                       for i, v in enumerate(items))
+    noise = None
+    if "noise_std" in m:
+        key = f"{p}.noise_std"
+        items = _per_joint(chk, m["noise_std"], key, n)
+        noise = tuple(c.number(v, key if not isinstance(m["noise_std"], list) else f"{key}[{i}]",
+                               "noise_std", ge=0) for i, v in enumerate(items))
+    return JointSensing(
+        encoder_counts=counts,
+        velocity_filter_hz=(c.number(m["velocity_filter_hz"], f"{p}.velocity_filter_hz",
+                                     "velocity_filter_hz", gt=0)
+                            if "velocity_filter_hz" in m else None),
+        delay_samples=c.integer(m.get("delay_samples", 0), f"{p}.delay_samples",
+                                "delay_samples", ge=0, cap=MAX_STEPS),
+        noise_std=noise,
+        seed=int(c.integer(m.get("seed", 0), f"{p}.seed", "seed", ge=0, cap=MAX_SEED)),
+    )
 
 
 def _steps(chk: Checker, state: LoadState, duration: float, rate_hz: float) -> None:
