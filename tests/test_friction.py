@@ -255,3 +255,43 @@ def test_joint_errors(tmp_path: Path, joint: dict, key: str, message: str) -> No
     with pytest.raises(SpecError) as exc:
         load_spec(_write(tmp_path, d))
     assert exc.value.key == key and message in str(exc.value), str(exc.value)
+
+
+def test_dh_chain_friction_columns(tmp_path: Path) -> None:
+    """A DH chain (the 3-DOF elbow): the regressor gains the friction and armature terms, and
+    the controller's Newton-Euler product ``Y_d theta_hat`` (law.newton_euler_products, no
+    formed ``Y_d``) includes them: ``tau(theta_hat) - tau(0) = Y_d(q, qd, qd_r, qdd_r) theta_hat``
+    and ``dtheta_hat/dt = -L_d Y_d^T s``."""
+    d = yaml.safe_load((ROOT / "specs" / "elbow_3dof_singularity.yaml").read_text(encoding="utf-8"))
+    d["robot"]["joints"] = [{"viscous": 0.1 * (i + 1), "coulomb": 0.2, "coulomb_smoothing": SMOOTH,
+                             "armature": 0.01 * (i + 1)} for i in range(3)]
+    m = build(load_spec(_write(tmp_path, d, "elbow.yaml")))
+    names = list(m.pi_names)
+    pi = np.array(m.pi_true)
+    fv = np.array([pi[names.index(f"viscous{i + 1}")] for i in range(3)])
+    fc = np.array([pi[names.index(f"coulomb{i + 1}")] for i in range(3)])
+    arm = np.array([pi[names.index(f"armature{i + 1}")] for i in range(3)])
+    np.testing.assert_array_equal(fv, [0.1, 0.2, 0.1 * 3])
+    theta = np.array(m.theta_true)
+    rng = np.random.default_rng(5)
+    L_d = np.diag(np.broadcast_to(np.array(m.spec.adaptation.L_d, dtype=float), theta.shape))
+    for _ in range(10):
+        q, qd, qd_r, qdd_r = (rng.uniform(-1, 1, 3) for _ in range(4))
+        Y = np.array(m["regressor"](q, qd, qd_r, qdd_r))
+        M, C, g = (np.array(v) for v in m["dynamics"](q, qd, pi))
+        pi_rigid = pi.copy()
+        pi_rigid[[names.index(f"armature{i + 1}") for i in range(3)]] = 0.0
+        M0 = np.array(m["dynamics"](q, qd, pi_rigid)[0])
+        np.testing.assert_allclose(M - M0, np.diag(arm), atol=1e-14)
+        want = M @ qdd_r + C @ qd_r + g.ravel() + fv * qd_r + fc * np.tanh(qd_r / SMOOTH)
+        np.testing.assert_allclose(Y @ theta, want, rtol=1e-10, atol=1e-11)
+        # the controller's Newton-Euler products at the law's own qd_r, qdd_r
+        t = float(rng.uniform(0, 10))
+        qr = np.array(m["qd_ref"](q, t)).ravel()
+        qrr = np.array(m["qdd_ref"](q, qd, t)).ravel()
+        Yl = np.array(m["regressor"](q, qd, qr, qrr))
+        th_hat = theta * rng.uniform(0.5, 1.5, theta.size)
+        tau1, thd1 = (np.array(v).ravel() for v in m["controller"](q, qd, t, th_hat))
+        tau0, _ = (np.array(v).ravel() for v in m["controller"](q, qd, t, 0 * th_hat))
+        np.testing.assert_allclose(tau1 - tau0, Yl @ th_hat, rtol=1e-9, atol=1e-10)
+        np.testing.assert_allclose(thd1, -L_d @ Yl.T @ (qd - qr), rtol=1e-9, atol=1e-12)

@@ -132,3 +132,19 @@ def test_sensing_errors(tmp_path: Path, sensing: dict, key: str, message: str) -
     with pytest.raises(SpecError) as exc:
         _model(tmp_path, sensing)
     assert exc.value.key == key and message in str(exc.value), str(exc.value)
+
+
+def test_all_off_keeps_the_c_loop(tmp_path: Path) -> None:
+    """The ``c`` backend with sensing all off still runs its C loop: the run is that of the
+    spec without the key, bit for bit (with an effect on, the Python loop runs and differs)."""
+    gen = str(ROOT / "generated" / "paper_5_1_singularity")
+    a = simulate(build(load_spec(BASE)), backend="c", mode="sampled", duration=1.0,
+                 generated_dir=gen)
+    b = simulate(_model(tmp_path, {"delay_samples": 0}), backend="c", mode="sampled",
+                 duration=1.0, generated_dir=gen)
+    for key in ("q", "qd", "theta_hat", "tau"):
+        assert np.array_equal(getattr(a, key), getattr(b, key)), key
+    c = simulate(_model(tmp_path, {"delay_samples": 1}, "d1.yaml"), backend="c",
+                 mode="sampled", duration=1.0, generated_dir=gen)
+    assert not np.array_equal(a.tau, c.tau)
+    np.testing.assert_array_equal(c.diagnostics["q_meas"][1:], c.q[:-1])
