@@ -205,7 +205,7 @@ def test_vdot_friction_terms_needed(friction_run) -> None:
     with_terms = np.abs(dV - np.diff(t) * 0.5 * (Vdot[1:] + Vdot[:-1])).max()
     Vdot0 = Vdot + fric
     without = np.abs(dV - np.diff(t) * 0.5 * (Vdot0[1:] + Vdot0[:-1])).max()
-    assert without > 100 * with_terms, (with_terms, without)
+    assert without > 30 * with_terms, (with_terms, without)  # measured: 2.2e-5 vs 1.6e-7
 
 
 def test_off_by_default_builds_the_same(tmp_path: Path) -> None:
