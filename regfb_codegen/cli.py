@@ -1,4 +1,4 @@
-"""Command line: ``regfb generate | simulate | verify | bench | analyze | lint``.
+"""Command line: ``regfb generate | simulate | verify | bench | analyze | lint | export-mjcf``.
 
 Exit statuses (see :mod:`regfb_codegen.errors`):
 
@@ -134,6 +134,18 @@ def _parser() -> argparse.ArgumentParser:
     lt.add_argument("--samples", type=int, default=4000, metavar="N",
                     help="joint-space samples (default 4000)")
     lt.add_argument("--json", action="store_true", help="print the findings as one JSON object")
+
+    x = sub.add_parser("export-mjcf", help="the spec's robot as a MuJoCo model (MJCF): the true "
+                       "plant's inertias, gravity, a site per feature point, one motor per joint")
+    x.add_argument("spec", metavar="SPEC")
+    x.add_argument("-o", "--output", metavar="FILE", help="write to FILE (default: stdout)")
+    x.add_argument("--parameters", choices=["plant", "robot"], default="plant",
+                   help="inertial parameters: the true plant's simulation.plant (default) or "
+                   "the nominal robot.links")
+    x.add_argument("--integrator", choices=["RK4", "implicit", "implicitfast", "Euler"],
+                   default="RK4", help="MuJoCo's integrator (default RK4, as regfb's plant)")
+    x.add_argument("--timestep", type=float, metavar="S",
+                   help="MuJoCo's step (default 1 / (4 simulation.rate_hz), regfb's RK4 sub-step)")
     return p
 
 
@@ -386,6 +398,21 @@ def _cmd_lint(args: argparse.Namespace) -> int:
     return EXIT_OK if rep.ok else EXIT_CHECK
 
 
+def _cmd_export_mjcf(args: argparse.Namespace) -> int:
+    from regfb_codegen.emit.mjcf import spec_to_mjcf
+    from regfb_codegen.load import load_spec
+
+    if args.timestep is not None and not (args.timestep > 0 and math.isfinite(args.timestep)):
+        raise SpecError(f"--timestep must be a positive number, found {_fmt(args.timestep)}")
+    text = spec_to_mjcf(load_spec(args.spec), parameters=args.parameters,
+                        timestep=args.timestep, integrator=args.integrator)
+    if args.output:
+        Path(args.output).write_text(text, encoding="utf-8")
+    else:
+        sys.stdout.write(text)
+    return EXIT_OK
+
+
 def _one_line(text: str) -> str:
     """``text`` as one line: its first line, plus the first later line that names an error
     (a compiler's ``error:``), cut to :data:`_MAX_MESSAGE` characters."""
@@ -425,7 +452,8 @@ def _internal(exc: BaseException) -> str:
 
 
 _COMMANDS = {"generate": _cmd_generate, "simulate": _cmd_simulate, "verify": _cmd_verify,
-             "bench": _cmd_bench, "analyze": _cmd_analyze, "lint": _cmd_lint}
+             "bench": _cmd_bench, "analyze": _cmd_analyze, "lint": _cmd_lint,
+             "export-mjcf": _cmd_export_mjcf}
 
 
 def _run(argv: Sequence[str] | None) -> int:

@@ -1,0 +1,312 @@
+"""The spec's robot as a MuJoCo model (MJCF): an engine regfb did not write, as plant and check.
+
+:func:`spec_to_mjcf` writes the serial chain of a spec (docs/spec.md, ``robot``) as MJCF text:
+one body per link with its hinge (or slide) joint, the *true* plant's inertial parameters
+(``simulation.plant``; Eq. 1's plant, not the controller's model) or the nominal robot's, the
+spec's gravity, one site per feature point of the task variables (Eqs. 5, 13: the point whose
+position ``site_xpos`` and Jacobian ``mj_jacSite`` are those of ``x`` and ``r``), one motor per
+joint (unit gear; ``robot.torque_limits`` become the motor's ``ctrlrange`` and ``forcerange``),
+the integrator and its time step. It is pure (Spec -> str) and deterministic: numbers are
+written as the shortest decimal that reads back to the same double, trigonometric constants come
+from :mod:`regfb_codegen.core.reproducible`, and the XML is built with
+:mod:`xml.etree.ElementTree`, which escapes every text taken from the spec.
+
+Frames
+------
+``planar``: the arm moves in the world x-y plane, joint i about z at the origin of body i, body
+i's x axis along link i (the link frame of :class:`~regfb_codegen.spec.types.Link`), so a link's
+``com`` is the body's ``(cx, cy, 0)`` and its ``inertia`` the body's ``Izz``. Izz is the only
+entry that enters the planar dynamics; MuJoCo needs a full, physically valid tensor, so
+``Ixx = Iyy = Izz`` is written (rotation only about z: the other entries never act).
+
+``dh``: body i *is* Denavit-Hartenberg frame i. A static body ``base`` holds frame 0 at
+``robot.base``; body i sits in body i-1 at the DH transform of ``q_i = 0``,
+``T_i(0) = Rot_z(theta_offset) Trans_z(d) Trans_x(a) Rot_x(alpha)``, and its joint turns (or
+slides) it about ``z_{i-1}``, i.e. axis ``R_i(0)' e_z`` through point ``-R_i(0)' p_i(0)`` in
+body i's coordinates: ``T_i(q) = Rot_z(q) T_i(0)`` (revolute) or ``Trans_z(q) T_i(0)``
+(prismatic), as in :func:`regfb_codegen.symbolic.robot.dh_frames`. A link's ``com`` and its
+``inertia`` (about the centre of mass, axes of frame i: MuJoCo's ``fullinertia`` order
+``Ixx Iyy Izz Ixy Ixz Iyz``) are then written as they are.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from regfb_codegen.core import reproducible as crm
+from regfb_codegen.spec.types import DHLink, Link, PlantLink, Spec, TaskVariable
+from regfb_codegen.symbolic.robot import dh_base_transform
+
+__all__ = [
+    "DEFAULT_SUBSTEPS",
+    "INTEGRATORS",
+    "JointEffects",
+    "joint_effects",
+    "joint_effect_attributes",
+    "site_names",
+    "spec_to_mjcf",
+]
+
+#: MuJoCo integrators accepted by :func:`spec_to_mjcf` (MJCF ``option/@integrator``).
+INTEGRATORS: tuple[str, ...] = ("RK4", "implicit", "implicitfast", "Euler")
+
+#: Default RK4 steps per control period: that of regfb's sampled simulation (``substeps = 4``).
+DEFAULT_SUBSTEPS = 4
+
+
+@dataclass(frozen=True)
+class JointEffects:
+    """What a joint's drive adds to the rigid-body plant of Eq. (1), in joint units.
+
+    ``damping`` [N m s/rad] viscous friction, ``frictionloss`` [N m] Coulomb friction (MuJoCo
+    models it as a soft constraint, not an exact discontinuity), ``armature`` [kg m^2] rotor
+    inertia reflected to the joint (added to ``M``'s diagonal), ``gear`` the motor's
+    transmission ratio (joint torque = gear x motor torque), ``torque_limit`` [N m] the
+    joint torque's bound (``None``: unbounded).
+    """
+
+    damping: float = 0.0
+    frictionloss: float = 0.0
+    armature: float = 0.0
+    gear: float = 1.0
+    torque_limit: float | None = None
+
+
+def joint_effects(spec: Spec, joint: int) -> JointEffects:
+    """The drive effects of joint ``joint`` (0-based) that the spec declares.
+
+    Today a spec declares only ``robot.torque_limits``; friction, armature and a gear ratio of
+    the plant map here (one field each of :class:`JointEffects`) when the spec has them.
+
+    Parameters
+    ----------
+    spec : Spec
+        A validated spec.
+    joint : int
+        Joint index, ``0 <= joint < robot.n``.
+
+    Returns
+    -------
+    JointEffects
+        Zero friction and armature, unit gear, and the joint's torque limit if any.
+    """
+    limits = spec.robot.torque_limits
+    return JointEffects(torque_limit=None if limits is None else float(limits[joint]))
+
+
+def joint_effect_attributes(effects: JointEffects) -> tuple[dict[str, str], dict[str, str]]:
+    """MJCF attributes of a joint and of its motor from its drive effects.
+
+    Parameters
+    ----------
+    effects : JointEffects
+        The joint's friction, armature, gear and torque limit.
+
+    Returns
+    -------
+    joint_attributes, motor_attributes : dict of str to str
+        ``damping``, ``frictionloss``, ``armature`` of the ``<joint>`` (only the non-zero ones);
+        ``gear`` of the ``<motor>`` and, with a torque limit, ``ctrlrange`` (motor torque,
+        ``limit / gear``) and ``forcerange`` (joint torque is gear x actuator force, so it is
+        ``limit / gear`` too) with ``ctrllimited`` / ``forcelimited``.
+    """
+    joint: dict[str, str] = {}
+    for key in ("damping", "frictionloss", "armature"):
+        value = float(getattr(effects, key))
+        if value != 0.0:
+            joint[key] = _num(value)
+    motor = {"gear": _num(effects.gear)}
+    if effects.torque_limit is not None:
+        bound = _num(abs(effects.torque_limit / effects.gear))
+        motor.update(ctrllimited="true", ctrlrange=f"-{bound} {bound}",
+                     forcelimited="true", forcerange=f"-{bound} {bound}")
+    return joint, motor
+
+
+def site_names(spec: Spec) -> dict[str, tuple[str, ...]]:
+    """Names of the sites of the feature points, per task variable with points.
+
+    Parameters
+    ----------
+    spec : Spec
+        A validated spec.
+
+    Returns
+    -------
+    dict
+        ``{"x": ("x_point1", ...), "r": (...)}`` for each of ``x`` and ``r`` that has feature
+        points (a ``cartesian`` or ``image`` variable), in the order of its points.
+    """
+    out: dict[str, tuple[str, ...]] = {}
+    for name, var in (("x", spec.x), ("r", spec.r)):
+        if var.points:
+            out[name] = tuple(f"{name}_point{k + 1}" for k in range(len(var.points)))
+    return out
+
+
+def spec_to_mjcf(spec: Spec, *, parameters: str = "plant", timestep: float | None = None,
+                 integrator: str = "RK4") -> str:
+    """The MJCF text of the spec's robot (see the module docstring for the frames).
+
+    Parameters
+    ----------
+    spec : Spec
+        A validated spec (``planar`` or ``dh`` robot).
+    parameters : {"plant", "robot"}, optional
+        Inertial parameters to write: the true plant's ``simulation.plant`` (default) or the
+        nominal ``robot.links``.
+    timestep : float, optional
+        MuJoCo's step [s]; default ``1 / (simulation.rate_hz * 4)``, the RK4 sub-step of
+        regfb's sampled simulation (4 per control period).
+    integrator : {"RK4", "implicit", "implicitfast", "Euler"}, optional
+        ``RK4`` (default): the classical Runge-Kutta scheme regfb's sampled plant uses, so with
+        the same step both integrate the same ODE the same way (the cross-check of
+        :mod:`regfb_codegen.run.mujoco_engine`); the plant is smooth and, without stiff
+        damping, not stiff. ``implicit`` / ``implicitfast`` are MuJoCo's choice for large
+        joint damping (implicit in the velocity-dependent forces).
+
+    Returns
+    -------
+    str
+        The XML document (UTF-8 text, newline-terminated).
+
+    Raises
+    ------
+    ValueError
+        Unknown ``parameters`` or ``integrator``, or a time step that is not a positive number.
+    """
+    if parameters not in ("plant", "robot"):
+        raise ValueError(f"parameters must be 'plant' or 'robot', got {parameters!r}")
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"integrator must be one of {', '.join(INTEGRATORS)}, got {integrator!r}")
+    if timestep is None:
+        timestep = 1.0 / (float(spec.simulation.rate_hz) * DEFAULT_SUBSTEPS)
+    if not (timestep > 0 and math.isfinite(timestep)):
+        raise ValueError(f"timestep must be a positive number, got {timestep!r}")
+    robot = spec.robot
+    inertial: Sequence[Link | DHLink | PlantLink] = (
+        spec.simulation.plant if parameters == "plant" and spec.simulation.plant else robot.links)
+
+    root = ET.Element("mujoco", model=spec.name)
+    root.append(ET.Comment(" written by regfb export-mjcf from the spec of sha256 "
+                           f"{_hex(spec.sha256)}; parameters: {parameters} "))
+    ET.SubElement(root, "compiler", angle="radian", inertiafromgeom="false", autolimits="true")
+    gravity = tuple(robot.gravity) + ((0.0,) if robot.kind == "planar" else ())
+    ET.SubElement(root, "option", timestep=_num(timestep), integrator=integrator,
+                  gravity=_vec(gravity))
+    world = ET.SubElement(root, "worldbody")
+    sites = _sites(spec)
+    if robot.kind == "planar":
+        _planar_chain(world, robot.planar_links, inertial, sites)
+    else:
+        _dh_chain(world, spec, inertial, sites)
+    actuators = ET.SubElement(root, "actuator")
+    for i in range(robot.n):
+        joint_attrs, motor_attrs = joint_effect_attributes(joint_effects(spec, i))
+        joint_el = root.find(f".//joint[@name='joint{i + 1}']")
+        assert joint_el is not None
+        for key, value in joint_attrs.items():
+            joint_el.set(key, value)
+        ET.SubElement(actuators, "motor",
+                      {"name": f"motor{i + 1}", "joint": f"joint{i + 1}", **motor_attrs})
+    ET.indent(root, space="  ")
+    return ET.tostring(root, encoding="unicode") + "\n"
+
+
+# --------------------------------------------------------------------------------------------------
+# chains
+# --------------------------------------------------------------------------------------------------
+def _planar_chain(world: ET.Element, links: Sequence[Link],
+                  inertial: Sequence[Link | DHLink | PlantLink],
+                  sites: dict[int, list[tuple[str, tuple[float, ...]]]]) -> None:
+    parent, offset = world, 0.0
+    for i, lk in enumerate(links):
+        body = ET.SubElement(parent, "body", name=f"link{i + 1}", pos=_vec((offset, 0.0, 0.0)))
+        ET.SubElement(body, "joint", name=f"joint{i + 1}", type="hinge", axis="0 0 1",
+                      pos="0 0 0")
+        par = inertial[i]
+        izz = par.inertia
+        if isinstance(izz, tuple):
+            raise TypeError("a planar link has one moment of inertia, not a tensor")
+        cx, cy = par.com[0], par.com[1]
+        ET.SubElement(body, "inertial", pos=_vec((cx, cy, 0.0)), mass=_num(par.mass),
+                      diaginertia=_vec((izz, izz, izz)))
+        for name, tool in sites.get(i + 1, []):  # a point of the frame at the end of link i
+            ET.SubElement(body, "site", name=name,
+                          pos=_vec((lk.length + tool[0], tool[1], 0.0)))
+        parent, offset = body, float(lk.length)
+
+
+def _dh_chain(world: ET.Element, spec: Spec, inertial: Sequence[Link | DHLink | PlantLink],
+              sites: dict[int, list[tuple[str, tuple[float, ...]]]]) -> None:
+    Tb = dh_base_transform(spec.robot)
+    parent = ET.SubElement(world, "body", name="base", pos=_vec(Tb[:3, 3]),
+                           xyaxes=_xyaxes(Tb[:3, :3]))
+    for i, lk in enumerate(spec.robot.dh_links):
+        R, p = _dh_rest(lk)
+        body = ET.SubElement(parent, "body", name=f"link{i + 1}", pos=_vec(p),
+                             xyaxes=_xyaxes(R))
+        axis = R[2, :]  # R' e_z: z_{i-1} in frame i
+        where = -crm.matvec(R.T, p)
+        ET.SubElement(body, "joint", name=f"joint{i + 1}",
+                      type="hinge" if lk.joint == "revolute" else "slide",
+                      axis=_vec(axis), pos=_vec(where))
+        par = inertial[i]
+        tensor = par.inertia
+        if not isinstance(tensor, tuple):
+            raise TypeError("a spatial link has an inertia tensor (6 entries), not one moment")
+        ET.SubElement(body, "inertial", pos=_vec(par.com), mass=_num(par.mass),
+                      fullinertia=_vec(tensor))
+        for name, tool in sites.get(i + 1, []):  # a point of DH frame i
+            ET.SubElement(body, "site", name=name, pos=_vec(tool))
+        parent = body
+
+
+def _dh_rest(lk: DHLink) -> tuple[np.ndarray, np.ndarray]:
+    """``R_i(0)``, ``p_i(0)``: frame i in frame i-1 at ``q_i = 0`` (standard DH)."""
+    theta, d = lk.theta_offset, lk.d
+    ct, st = crm.cos(theta), crm.sin(theta)
+    ca_, sa = crm.cos(lk.alpha), crm.sin(lk.alpha)
+    R = np.array([[ct, -st * ca_, st * sa], [st, ct * ca_, -ct * sa], [0.0, sa, ca_]])
+    return R, np.array([lk.a * ct, lk.a * st, d])
+
+
+def _sites(spec: Spec) -> dict[int, list[tuple[str, tuple[float, ...]]]]:
+    """Sites per link (1-based): name and tool offset of every feature point of x and r."""
+    out: dict[int, list[tuple[str, tuple[float, ...]]]] = {}
+    names = site_names(spec)
+    variables: dict[str, TaskVariable] = {"x": spec.x, "r": spec.r}
+    for var, labels in names.items():
+        for label, point in zip(labels, variables[var].points, strict=True):
+            out.setdefault(point.link, []).append((label, tuple(point.tool)))
+    return out
+
+
+# --------------------------------------------------------------------------------------------------
+# numbers
+# --------------------------------------------------------------------------------------------------
+def _num(v: float) -> str:
+    """The shortest decimal that reads back as the same double (``-0`` written ``0``)."""
+    x = float(v)
+    if not math.isfinite(x):
+        raise ValueError(f"an MJCF number must be finite, got {x!r}")
+    return "0" if x == 0.0 else repr(x)
+
+
+def _vec(values: Sequence[float] | np.ndarray) -> str:
+    return " ".join(_num(float(v)) for v in values)
+
+
+def _xyaxes(R: np.ndarray) -> str:
+    """MJCF ``xyaxes``: the frame's x and y axes (the first two columns of ``R``)."""
+    return _vec([*R[:, 0], *R[:, 1]])
+
+
+def _hex(text: str) -> str:
+    """``text`` if it is a hexadecimal digest, else ``unknown`` (nothing else reaches a comment)."""
+    return text if text and all(c in "0123456789abcdef" for c in text) else "unknown"

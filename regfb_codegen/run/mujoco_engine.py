@@ -1,0 +1,213 @@
+"""MuJoCo as the closed loop's plant: the generated C controller drives an engine regfb did not
+write.
+
+:func:`simulate_mujoco` runs the sampled loop of :func:`regfb_codegen.run.simulation.simulate`
+(``mode: sampled``) with MuJoCo in place of regfb's plant: at ``t_k = k T``, ``T = 1 /
+rate_hz``, the controller under test (the generated C library, :func:`load_backend` ``"c"``)
+reads MuJoCo's ``(q_k, qd_k)`` and returns ``tau_k`` (Eq. 54) and ``dtheta_hat/dt`` (Eq. 55);
+``tau_k`` (clamped to ``robot.torque_limits``) is held on ``[t_k, t_k + T)`` as the motors'
+``ctrl`` while MuJoCo takes ``substeps`` steps of ``T / substeps``; ``theta_hat`` advances by
+explicit Euler. The model is :func:`regfb_codegen.emit.mjcf.spec_to_mjcf` of the spec: the true
+plant's parameters, gravity, joint axes. The result is a
+:class:`~regfb_codegen.run.simulation.SimulationResult` with the same diagnostics (evaluated
+after the run at ``theta = model.theta_true``) and :func:`compute_metrics`, plus ``engine``,
+``integrator``, ``timestep`` and ``mujoco_version`` in ``metrics``.
+
+With MuJoCo's RK4 at the step of regfb's RK4 sub-steps both integrate the same ODE with the
+same scheme, so the two runs differ only by rounding (MuJoCo's composite-rigid-body ``M``, RNE
+bias and sparse ``L D L'`` solve against regfb's generated plant): README "MuJoCo" gives the
+measured figures. Sensor models (``simulation.sensors``) are not simulated here.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from regfb_codegen.emit.mjcf import DEFAULT_SUBSTEPS, INTEGRATORS, spec_to_mjcf
+from regfb_codegen.run.backends import load_backend
+from regfb_codegen.run.simulation import (
+    SimulationResult,
+    compute_metrics,
+    divergence,
+    torque_limits,
+)
+
+__all__ = ["ENGINE", "mujoco_model", "simulate_mujoco"]
+
+#: The engine name recorded in ``metrics["engine"]``.
+ENGINE = "mujoco"
+
+
+def mujoco_model(model: Any, *, timestep: float, integrator: str = "RK4") -> Any:
+    """The compiled MuJoCo model (``mujoco.MjModel``) of ``model.spec`` with the true plant.
+
+    Parameters
+    ----------
+    model : Model
+        A built model (:func:`regfb_codegen.build`).
+    timestep : float
+        MuJoCo's step [s].
+    integrator : {"RK4", "implicit", "implicitfast", "Euler"}, optional
+        MuJoCo's integrator (see :func:`regfb_codegen.emit.mjcf.spec_to_mjcf`).
+
+    Returns
+    -------
+    mujoco.MjModel
+        The model; ``ImportError`` when MuJoCo is not installed (``pip install 'regfb[mujoco]'``).
+    """
+    import mujoco
+
+    return mujoco.MjModel.from_xml_string(
+        spec_to_mjcf(model.spec, timestep=timestep, integrator=integrator))
+
+
+def simulate_mujoco(model: Any, *, duration: float | None = None, substeps: int = DEFAULT_SUBSTEPS,
+                    integrator: str = "RK4", rate_hz: float | None = None,
+                    generated_dir: str | None = None, q0: Any = None,
+                    backend: Any = None) -> SimulationResult:
+    """Run the generated controller in closed loop with MuJoCo as the plant (sampled mode).
+
+    Parameters
+    ----------
+    model : Model
+        The built model; ``spec.simulation`` gives ``q0``, ``qd0``, duration and rate;
+        ``theta_hat(0) = model.theta_hat0``.
+    duration : float, optional
+        Simulated time [s]; default ``spec.simulation.duration``.
+    substeps : int, optional
+        MuJoCo steps per control period (time step ``T / substeps``); 4, as regfb's sampled
+        simulation.
+    integrator : {"RK4", "implicit", "implicitfast", "Euler"}, optional
+        MuJoCo's integrator.
+    rate_hz : float, optional
+        Control rate; default ``spec.simulation.rate_hz``.
+    generated_dir : str, optional
+        Folder of the generated code (only reported stale or not: the C is built from a fresh
+        render, :func:`regfb_codegen.run.backends.load_backend`).
+    q0 : array_like, optional
+        Initial joint positions; default ``spec.simulation.q0``.
+    backend : object, optional
+        The controller under test (anything with ``controller(q, qd, t, theta_hat) -> (tau,
+        theta_hat_dot)``); default the generated C library.
+
+    Returns
+    -------
+    SimulationResult
+        ``mode = "sampled"``, the time series on ``t_k = k / rate_hz`` and the metrics of
+        :func:`compute_metrics` with ``engine``, ``integrator``, ``timestep``, ``substeps``,
+        ``mujoco_version``, ``steps`` (controller calls), ``success``, ``message``,
+        ``diverged``, ``wall_time_s``.
+
+    Raises
+    ------
+    ValueError
+        A non-positive duration, rate or ``substeps``, an unknown integrator, a ``q0`` of the
+        wrong size, or a spec with sensor models (not simulated by this engine).
+    """
+    import mujoco
+
+    spec = model.spec
+    sim = spec.simulation
+    if sim.sensor_x is not None or sim.sensor_r is not None:
+        raise ValueError("the MuJoCo engine does not simulate sensor models "
+                         "(simulation.sensors); run it on a spec without them")
+    duration = float(sim.duration if duration is None else duration)
+    rate = float(sim.rate_hz if rate_hz is None else rate_hz)
+    if not (duration > 0 and math.isfinite(duration)):
+        raise ValueError(f"duration must be positive, got {duration}")
+    if not (rate > 0 and math.isfinite(rate)):
+        raise ValueError(f"rate_hz must be positive, got {rate}")
+    if int(substeps) < 1:
+        raise ValueError(f"substeps must be >= 1, got {substeps}")
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"integrator must be one of {', '.join(INTEGRATORS)}, got {integrator!r}")
+    period = 1.0 / rate
+    h = period / int(substeps)
+    n = int(model.n)
+    q0 = np.asarray(sim.q0 if q0 is None else q0, dtype=float).reshape(-1)
+    qd0 = np.asarray(sim.qd0, dtype=float).reshape(-1)
+    th0 = np.asarray(model.theta_hat0, dtype=float)
+    if q0.size != n or qd0.size != n:
+        raise ValueError(f"initial state sizes q0={q0.size}, qd0={qd0.size} do not match the "
+                         f"model (n={n})")
+    ctrl = load_backend(model, "c", generated_dir) if backend is None else backend
+    mj = mujoco_model(model, timestep=h, integrator=integrator)
+    data = mujoco.MjData(mj)
+    data.qpos[:], data.qvel[:] = q0, qd0
+    mujoco.mj_forward(mj, data)
+    tgrid = np.arange(int(round(duration * rate)) + 1) / rate
+    wall0 = time.perf_counter()
+    run = _loop(mujoco, mj, data, ctrl, tgrid, th0, period, int(substeps), torque_limits(model))
+    wall = time.perf_counter() - wall0
+    tt, Q, QD, TH, TAU, THD, calls, ok, msg = run
+    diag = _diagnostics(model, tt, Q, QD, TH)
+    with np.errstate(all="ignore"):  # a diverging run overflows on the way
+        metrics = compute_metrics(tt, TAU, diag, period=float(spec.features[0].trajectory.period))
+    found = divergence(tt, {"q": Q, "qd": QD, "theta_hat": TH, "tau": TAU, "theta_hat_dot": THD,
+                            "x": diag.get("x", np.zeros((tt.size, 0)))})
+    if found is not None and ok:
+        ok, msg = False, found
+    metrics.update(engine=ENGINE, backend=str(getattr(ctrl, "kind", type(ctrl).__name__)),
+                   mode="sampled", steps=int(calls), duration=float(tt[-1]) if tt.size else 0.0,
+                   duration_requested=duration, rate_hz=rate, wall_time_s=wall,
+                   success=bool(ok), message=msg,
+                   diverged=bool(found is not None or (not ok and "non-finite" in msg)),
+                   substeps=int(substeps), integrator=integrator, timestep=h,
+                   mujoco_version=str(mujoco.__version__))
+    return SimulationResult(t=tt, q=Q, qd=QD, theta_hat=TH, tau=TAU, theta_hat_dot=THD,
+                            diagnostics=diag, metrics=metrics, backend=metrics["backend"],
+                            mode="sampled", spec_name=str(spec.name))
+
+
+def _loop(mujoco: Any, mj: Any, data: Any, ctrl: Any, tgrid: np.ndarray, th0: np.ndarray,
+          period: float, substeps: int, limits: np.ndarray | None) -> tuple:
+    """The zero-order-hold loop; stops at the first non-finite controller output or state."""
+    N, n, p = tgrid.size, mj.nq, th0.size
+    Q, QD, TH = np.empty((N, n)), np.empty((N, n)), np.empty((N, p))
+    TAU, THD = np.empty((N, n)), np.empty((N, p))
+    th = th0.copy()
+    ok, msg, last, calls = True, "ok", N, 0
+    for k in range(N):
+        q, qd = data.qpos.copy(), data.qvel.copy()
+        Q[k], QD[k], TH[k] = q, qd, th
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+            ok, msg, last = False, f"non-finite MuJoCo state at t = {tgrid[k]:.6g} s", k
+            break
+        tau, thd = ctrl.controller(q, qd, tgrid[k], th)
+        calls += 1
+        TAU[k] = np.asarray(tau, dtype=float).reshape(-1)
+        THD[k] = np.asarray(thd, dtype=float).reshape(-1)
+        if not (np.all(np.isfinite(TAU[k])) and np.all(np.isfinite(THD[k]))):
+            ok, msg, last = False, f"non-finite controller output at t = {tgrid[k]:.6g} s", k
+            break
+        if limits is not None:
+            TAU[k] = np.clip(TAU[k], -limits, limits)
+        if k + 1 < N:
+            data.ctrl[:] = TAU[k]
+            mujoco.mj_step(mj, data, substeps)
+            th = th + period * THD[k]
+    return (tgrid[:last], Q[:last], QD[:last], TH[:last], TAU[:last], THD[:last], calls, ok, msg)
+
+
+def _diagnostics(model: Any, tt: np.ndarray, Q: np.ndarray, QD: np.ndarray,
+                 TH: np.ndarray) -> dict[str, np.ndarray]:
+    """Every output of ``diagnostics`` at the samples (``theta = model.theta_true``), time-major:
+    ``(N,)`` for a scalar output, else ``(N, k)``."""
+    D = model.functions["diagnostics"]
+    N = tt.size
+    if N == 0:
+        return {k: np.zeros((0,) if D.nnz_out(i) == 1 else (0, D.nnz_out(i)))
+                for i, k in enumerate(D.name_out())}
+    theta = np.asarray(model.theta_true, dtype=float)
+    out = D.map(N)(Q.T, QD.T, tt.reshape(1, -1), TH.T, theta)
+    if not isinstance(out, (list, tuple)):
+        out = [out]
+    res = {}
+    for name, v in zip(D.name_out(), out, strict=True):
+        a = np.asarray(v, dtype=float).T
+        res[name] = a[:, 0].copy() if a.shape[1] == 1 else a.copy()
+    return res
