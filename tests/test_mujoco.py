@@ -205,6 +205,26 @@ def test_a_dh_chain_on_a_tilted_base_with_a_prismatic_joint_agrees():
     assert max(worst.values()) <= REL, worst
 
 
+def test_a_planar_chain_in_a_vertical_plane_with_tool_offsets_agrees():
+    """Every committed planar spec is horizontal (gravity 0): the 5.1 arm with in-plane gravity,
+    three links and feature points off the link axes on links 1 and 3."""
+    spec = load_spec(ROOT / "specs" / "paper_5_1_singularity.yaml")
+    links = (*spec.robot.planar_links, dataclasses.replace(spec.robot.planar_links[1],
+                                                           length=0.2, com=(0.05, -0.03)))
+    plant = (*spec.simulation.plant, dataclasses.replace(spec.simulation.plant[1],
+                                                         com=(0.07, 0.02)))
+    robot = dataclasses.replace(spec.robot, links=links, gravity=(3.0, -9.81))
+    pts = (dataclasses.replace(spec.x.points[0], link=1, tool=(0.05, -0.02)),
+           dataclasses.replace(spec.x.points[0], link=3, tool=(0.01, 0.03)))
+    variant = dataclasses.replace(spec, robot=robot, x=dataclasses.replace(spec.x, points=pts),
+                                  simulation=dataclasses.replace(spec.simulation, plant=plant))
+    m, d = _compile(variant)
+    assert m.nq == 3 and m.nsite == 2
+    M_fun, bias_fun = _symbolic_dynamics(robot, standard_parameters(plant))
+    worst = _compare_dynamics(m, d, robot, M_fun, bias_fun, _point_functions(variant), 200)
+    assert max(worst.values()) <= REL, worst
+
+
 @pytest.mark.parametrize("stem", ["paper_5_1_singularity", "elbow_3dof_singularity"])
 def test_parameters_robot_writes_the_nominal_links(stem):
     spec = load_spec(ROOT / "specs" / f"{stem}.yaml")
