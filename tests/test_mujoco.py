@@ -339,17 +339,22 @@ def test_mujoco_plant_closed_loop_matches_regfbs_sampled_run(stem):
         assert run.metrics[key] == pytest.approx(ref.metrics[key], rel=1e-9, abs=1e-12)
 
 
-def test_mujoco_plant_with_a_different_step_differs_by_the_integration_error():
-    """The agreement above is not forced: MuJoCo at 8 RK4 steps per period (vs regfb's 4) leaves
-    the RK4 truncation error of regfb's run, far above rounding but small (O(h^4))."""
+def test_the_loop_bound_detects_a_step_that_differs_from_regfbs():
+    """The agreement above is not forced: MuJoCo at one RK4 step per period agrees with regfb's
+    run at one sub-step to rounding, but not with regfb's 4 sub-steps (RK4 truncation error,
+    measured over 2 s: 5e-14 against 1.2e-10 rad), which the proportional bound rejects."""
     from regfb_codegen.run.mujoco_engine import simulate_mujoco
     from regfb_codegen.run.simulation import simulate
 
-    model = _model(ROOT / "specs" / "paper_5_1_singularity.yaml")
-    ref = simulate(model, backend="c", mode="sampled", duration=LOOP_DURATION, substeps=4)
-    run = simulate_mujoco(model, duration=LOOP_DURATION, substeps=8)
-    err = float(np.abs(run.q - ref.q).max())
-    assert 1e-14 < err < 1e-8, err
+    model = _model(ROOT / "specs" / "dh_6dof_cartesian.yaml")
+    bound = LOOP_BOUND_60S * LOOP_DURATION / 60.0
+    run = simulate_mujoco(model, duration=LOOP_DURATION, substeps=1)
+    same = simulate(model, backend="c", mode="sampled", duration=LOOP_DURATION, substeps=1)
+    finer = simulate(model, backend="c", mode="sampled", duration=LOOP_DURATION, substeps=4)
+    err_same = float(np.abs(run.q - same.q).max())
+    err_finer = float(np.abs(run.q - finer.q).max())
+    assert err_same <= bound, err_same
+    assert err_finer > bound and err_finer > 100 * err_same, (err_same, err_finer)
 
 
 def test_mujoco_plant_applies_the_torque_limits():
