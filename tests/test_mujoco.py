@@ -250,6 +250,8 @@ def test_the_mjcf_is_deterministic_and_escapes_spec_text():
     assert "<!-- x -->" not in text and "<b>" not in text
     m = mujoco.MjModel.from_xml_string(text)
     assert m.nq == 2
+    with pytest.raises(ValueError, match="XML cannot hold"):
+        spec_to_mjcf(dataclasses.replace(spec, name="a\x01b"))
 
 
 def test_options_timestep_integrator_and_gravity():

@@ -178,7 +178,8 @@ def spec_to_mjcf(spec: Spec, *, parameters: str = "plant", timestep: float | Non
     Raises
     ------
     ValueError
-        Unknown ``parameters`` or ``integrator``, or a time step that is not a positive number.
+        Unknown ``parameters`` or ``integrator``, a time step that is not a positive number, or
+        a spec name with a character XML cannot hold (a loaded spec's name never has one).
     """
     if parameters not in ("plant", "robot"):
         raise ValueError(f"parameters must be 'plant' or 'robot', got {parameters!r}")
@@ -192,7 +193,7 @@ def spec_to_mjcf(spec: Spec, *, parameters: str = "plant", timestep: float | Non
     inertial: Sequence[Link | DHLink | PlantLink] = (
         spec.simulation.plant if parameters == "plant" and spec.simulation.plant else robot.links)
 
-    root = ET.Element("mujoco", model=spec.name)
+    root = ET.Element("mujoco", model=_xml_text(spec.name))
     root.append(ET.Comment(" written by regfb export-mjcf from the spec of sha256 "
                            f"{_hex(spec.sha256)}; parameters: {parameters} "))
     ET.SubElement(root, "compiler", angle="radian", inertiafromgeom="false", autolimits="true")
@@ -305,6 +306,16 @@ def _vec(values: Sequence[float] | np.ndarray) -> str:
 def _xyaxes(R: np.ndarray) -> str:
     """MJCF ``xyaxes``: the frame's x and y axes (the first two columns of ``R``)."""
     return _vec([*R[:, 0], *R[:, 1]])
+
+
+def _xml_text(text: str) -> str:
+    """``text`` if XML 1.0 can hold it (ElementTree escapes ``<&"``, but a control character
+    has no escape), else ``ValueError``: a loaded spec's name never has one."""
+    bad = [c for c in text if (ord(c) < 0x20 and c not in "\t\n\r") or 0xD800 <= ord(c) <= 0xDFFF
+           or ord(c) in (0xFFFE, 0xFFFF)]
+    if bad:
+        raise ValueError(f"the spec name {text!r} has characters XML cannot hold: {bad!r}")
+    return text
 
 
 def _hex(text: str) -> str:
