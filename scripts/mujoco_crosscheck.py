@@ -5,7 +5,7 @@ per 1 kHz period, the C sampled loop) and with MuJoCo (regfb_codegen.run.mujoco_
 RK4 at the same step, then at half the step and with the implicitfast integrator, over 60 s;
 prints the largest joint-angle difference (rad) and when it occurred.
 
-    python scripts/mujoco_crosscheck.py [--duration 60] [SPEC ...]
+    python scripts/mujoco_crosscheck.py [--duration 60] [SPEC ...]   (default: the five specs)
 """
 
 from __future__ import annotations
@@ -20,7 +20,9 @@ from regfb_codegen.model.build import build
 from regfb_codegen.run.mujoco_engine import simulate_mujoco
 from regfb_codegen.run.simulation import simulate
 
-SPECS = ("specs/paper_5_1_singularity.yaml", "specs/dh_6dof_cartesian.yaml")
+SPECS = ("specs/paper_5_1_singularity.yaml", "specs/paper_5_2_field_of_view.yaml",
+         "specs/elbow_3dof_singularity.yaml", "specs/micromanipulation.yaml",
+         "specs/dh_6dof_cartesian.yaml")
 VARIANTS = (("RK4", 4), ("RK4", 8), ("implicitfast", 4))
 
 

@@ -372,11 +372,28 @@ def test_mujoco_plant_applies_the_torque_limits():
     assert float(np.abs(run.q - ref.q).max()) <= 1e-12
 
 
-def test_simulate_mujoco_rejects_sensor_specs_and_bad_arguments():
+def test_mujoco_plant_with_sensor_models_matches_regfbs_measured_run():
+    """Sec. 5.2: the true PSD camera (off in scale and rotation), 1 mV noise from the spec's seed
+    and the field of view decide what ``controller_measured`` gets, from MuJoCo's state."""
+    from regfb_codegen.run.mujoco_engine import simulate_mujoco
+    from regfb_codegen.run.simulation import simulate
+
+    model = _model(ROOT / "specs" / "paper_5_2_field_of_view.yaml")
+    ref = simulate(model, backend="c", mode="sampled", duration=LOOP_DURATION)
+    run = simulate_mujoco(model, duration=LOOP_DURATION)
+    assert run.metrics["success"] and set(run.diagnostics) == set(ref.diagnostics)
+    assert {"x_meas", "visible"} <= set(run.diagnostics)
+    vis = run.visible.ravel()
+    assert vis[0] == 0.0 and vis[-1] == 1.0, "the run starts outside the view and enters it"
+    assert np.array_equal(run.visible, ref.visible)
+    err = float(np.abs(run.q - ref.q).max())
+    assert err <= LOOP_BOUND_60S * LOOP_DURATION / 60.0, err
+    assert float(np.abs(run.x_meas - ref.x_meas).max()) <= 1e-9
+
+
+def test_simulate_mujoco_rejects_bad_arguments():
     from regfb_codegen.run.mujoco_engine import simulate_mujoco
 
-    with pytest.raises(ValueError, match="sensor"):
-        simulate_mujoco(_model(ROOT / "specs" / "paper_5_2_field_of_view.yaml"), duration=0.01)
     model = _model(ROOT / "specs" / "paper_5_1_singularity.yaml")
     for bad in ({"duration": 0.0}, {"rate_hz": -1.0}, {"substeps": 0}, {"integrator": "x"},
                 {"q0": [0.0]}):

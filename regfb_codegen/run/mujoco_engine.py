@@ -16,7 +16,12 @@ after the run at ``theta = model.theta_true``) and :func:`compute_metrics`, plus
 With MuJoCo's RK4 at the step of regfb's RK4 sub-steps both integrate the same ODE with the
 same scheme, so the two runs differ only by rounding (MuJoCo's composite-rigid-body ``M``, RNE
 bias and sparse ``L D L'`` solve against regfb's generated plant): README "MuJoCo" gives the
-measured figures. Sensor models (``simulation.sensors``) are not simulated here.
+measured figures.
+
+With sensor models (``simulation.sensors``, :mod:`regfb_codegen.run.sensors`) the controller
+under test is ``controller_measured``, fed at every sample with the true sensors' reading of
+MuJoCo's state, as in regfb's sampled loop; the diagnostics are then those of the measured law,
+``x`` the true noise-free reading, plus ``x_meas``, ``visible`` (and ``r_meas``).
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ import numpy as np
 
 from regfb_codegen.emit.mjcf import DEFAULT_SUBSTEPS, INTEGRATORS, spec_to_mjcf
 from regfb_codegen.run.backends import load_backend
+from regfb_codegen.run.sensors import SensorModel, sensor_model
 from regfb_codegen.run.simulation import (
     SimulationResult,
     compute_metrics,
@@ -92,7 +98,8 @@ def simulate_mujoco(model: Any, *, duration: float | None = None, substeps: int 
         Initial joint positions; default ``spec.simulation.q0``.
     backend : object, optional
         The controller under test (anything with ``controller(q, qd, t, theta_hat) -> (tau,
-        theta_hat_dot)``); default the generated C library.
+        theta_hat_dot)``, and ``controller_measured`` with sensor models); default the
+        generated C library.
 
     Returns
     -------
@@ -105,16 +112,13 @@ def simulate_mujoco(model: Any, *, duration: float | None = None, substeps: int 
     Raises
     ------
     ValueError
-        A non-positive duration, rate or ``substeps``, an unknown integrator, a ``q0`` of the
-        wrong size, or a spec with sensor models (not simulated by this engine).
+        A non-positive duration, rate or ``substeps``, an unknown integrator or a ``q0`` of
+        the wrong size.
     """
     import mujoco
 
     spec = model.spec
     sim = spec.simulation
-    if sim.sensor_x is not None or sim.sensor_r is not None:
-        raise ValueError("the MuJoCo engine does not simulate sensor models "
-                         "(simulation.sensors); run it on a spec without them")
     duration = float(sim.duration if duration is None else duration)
     rate = float(sim.rate_hz if rate_hz is None else rate_hz)
     if not (duration > 0 and math.isfinite(duration)):
@@ -140,11 +144,16 @@ def simulate_mujoco(model: Any, *, duration: float | None = None, substeps: int 
     data.qpos[:], data.qvel[:] = q0, qd0
     mujoco.mj_forward(mj, data)
     tgrid = np.arange(int(round(duration * rate)) + 1) / rate
+    sensor = sensor_model(model)  # a fresh one: its noise generators start from their seeds
     wall0 = time.perf_counter()
-    run = _loop(mujoco, mj, data, ctrl, tgrid, th0, period, int(substeps), torque_limits(model))
+    run = _loop(mujoco, mj, data, ctrl, tgrid, th0, period, int(substeps), torque_limits(model),
+                sensor)
     wall = time.perf_counter() - wall0
-    tt, Q, QD, TH, TAU, THD, calls, ok, msg = run
-    diag = _diagnostics(model, tt, Q, QD, TH)
+    tt, Q, QD, TH, TAU, THD, calls, ok, msg, meas = run
+    if sensor is None:
+        diag = _diagnostics(model, tt, Q, QD, TH)
+    else:
+        diag = _diagnostics_measured(model, tt, Q, QD, TH, meas, sensor)
     with np.errstate(all="ignore"):  # a diverging run overflows on the way
         metrics = compute_metrics(tt, TAU, diag, period=float(spec.features[0].trajectory.period))
     found = divergence(tt, {"q": Q, "qd": QD, "theta_hat": TH, "tau": TAU, "theta_hat_dot": THD,
@@ -164,20 +173,29 @@ def simulate_mujoco(model: Any, *, duration: float | None = None, substeps: int 
 
 
 def _loop(mujoco: Any, mj: Any, data: Any, ctrl: Any, tgrid: np.ndarray, th0: np.ndarray,
-          period: float, substeps: int, limits: np.ndarray | None) -> tuple:
-    """The zero-order-hold loop; stops at the first non-finite controller output or state."""
+          period: float, substeps: int, limits: np.ndarray | None,
+          sensor: SensorModel | None) -> tuple:
+    """The zero-order-hold loop; stops at the first non-finite controller output or state.
+    With a sensor model the measured law is called on the sensors' reading of the state."""
     N, n, p = tgrid.size, mj.nq, th0.size
     Q, QD, TH = np.empty((N, n)), np.empty((N, n)), np.empty((N, p))
     TAU, THD = np.empty((N, n)), np.empty((N, p))
     th = th0.copy()
     ok, msg, last, calls = True, "ok", N, 0
+    log: list[tuple] = []
     for k in range(N):
         q, qd = data.qpos.copy(), data.qvel.copy()
         Q[k], QD[k], TH[k] = q, qd, th
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
             ok, msg, last = False, f"non-finite MuJoCo state at t = {tgrid[k]:.6g} s", k
             break
-        tau, thd = ctrl.controller(q, qd, tgrid[k], th)
+        if sensor is None:
+            tau, thd = ctrl.controller(q, qd, tgrid[k], th)
+        else:
+            x, vis, r = sensor.measure(q)
+            log.append((x, vis, r))
+            args = (q, qd, tgrid[k], th, x, vis) if r is None else (q, qd, tgrid[k], th, x, vis, r)
+            tau, thd = ctrl.controller_measured(*args)
         calls += 1
         TAU[k] = np.asarray(tau, dtype=float).reshape(-1)
         THD[k] = np.asarray(thd, dtype=float).reshape(-1)
@@ -190,7 +208,15 @@ def _loop(mujoco: Any, mj: Any, data: Any, ctrl: Any, tgrid: np.ndarray, th0: np
             data.ctrl[:] = TAU[k]
             mujoco.mj_step(mj, data, substeps)
             th = th + period * THD[k]
-    return (tgrid[:last], Q[:last], QD[:last], TH[:last], TAU[:last], THD[:last], calls, ok, msg)
+    meas = None
+    if sensor is not None:
+        log = log[:last]
+        meas = {"x_meas": np.array([m[0] for m in log]).reshape(len(log), -1),
+                "visible": np.array([m[1] for m in log]).reshape(len(log), -1)}
+        if log and log[0][2] is not None:
+            meas["r_meas"] = np.array([m[2] for m in log])
+    return (tgrid[:last], Q[:last], QD[:last], TH[:last], TAU[:last], THD[:last], calls, ok, msg,
+            meas)
 
 
 def _diagnostics(model: Any, tt: np.ndarray, Q: np.ndarray, QD: np.ndarray,
@@ -210,4 +236,40 @@ def _diagnostics(model: Any, tt: np.ndarray, Q: np.ndarray, QD: np.ndarray,
     for name, v in zip(D.name_out(), out, strict=True):
         a = np.asarray(v, dtype=float).T
         res[name] = a[:, 0].copy() if a.shape[1] == 1 else a.copy()
+    return res
+
+
+def _diagnostics_measured(model: Any, tt: np.ndarray, Q: np.ndarray, QD: np.ndarray,
+                          TH: np.ndarray, meas: dict[str, np.ndarray],
+                          sensor: SensorModel) -> dict[str, np.ndarray]:
+    """``diagnostics_measured`` at the measurements, as regfb's sampled loop reports them: ``V``
+    of (58) from the true state (an invisible point's zeros replaced by its true image), ``x``
+    the true noise-free reading, plus ``x_meas``, ``visible`` (and ``r_meas``)."""
+    D = model.functions["diagnostics_measured"]
+    N = tt.size
+    n_x = D.size1_in("x_meas")
+    if N == 0:
+        res = {k: np.zeros((0,) if D.nnz_out(i) == 1 else (0, D.nnz_out(i)))
+               for i, k in enumerate(D.name_out())}
+        res.update(x_meas=np.zeros((0, n_x)), visible=np.zeros((0, D.size1_in("visible"))))
+        return res
+    x_true = np.array(sensor.true_x.map(N)(Q.T)).T.reshape(N, n_x)
+    x_diag = meas["x_meas"].copy()
+    for i, b in enumerate(sensor.blocks):
+        hidden = meas["visible"][:, i] < 0.5
+        x_diag[hidden, b] = x_true[hidden, b]
+    theta = np.asarray(model.theta_true, dtype=float)
+    args = [Q.T, QD.T, tt.reshape(1, -1), TH.T, theta, x_diag.T, meas["visible"].T]
+    if "r_meas" in D.name_in():
+        args.append(meas["r_meas"].T)
+    out = D.map(N)(*args)
+    res = {}
+    for name, v in zip(D.name_out(), out, strict=True):
+        a = np.asarray(v, dtype=float).T
+        res[name] = a[:, 0].copy() if a.shape[1] == 1 else a.copy()
+    res["x"] = x_true
+    res["x_meas"] = meas["x_meas"].copy()
+    res["visible"] = meas["visible"].copy()
+    if "r_meas" in meas:
+        res["r_meas"] = meas["r_meas"].copy()
     return res
