@@ -370,6 +370,7 @@ def test_mujoco_plant_applies_the_torque_limits():
     assert np.all(np.abs(run.tau) <= limits)
     assert np.any(np.isclose(np.abs(run.tau), limits, rtol=0, atol=0)), "a limit is reached"
     assert float(np.abs(run.q - ref.q).max()) <= 1e-12
+    assert run.metrics["torque_saturated_samples"] == ref.metrics["torque_saturated_samples"] > 0
 
 
 def test_mujoco_plant_with_sensor_models_matches_regfbs_measured_run():

@@ -107,7 +107,8 @@ def simulate_mujoco(model: Any, *, duration: float | None = None, substeps: int 
         ``mode = "sampled"``, the time series on ``t_k = k / rate_hz`` and the metrics of
         :func:`compute_metrics` with ``engine``, ``integrator``, ``timestep``, ``substeps``,
         ``mujoco_version``, ``steps`` (controller calls), ``success``, ``message``,
-        ``diverged``, ``wall_time_s``.
+        ``diverged``, ``wall_time_s`` (and ``torque_saturated_samples`` with
+        ``robot.torque_limits``).
 
     Raises
     ------
@@ -167,6 +168,10 @@ def simulate_mujoco(model: Any, *, duration: float | None = None, substeps: int 
                    diverged=bool(found is not None or (not ok and "non-finite" in msg)),
                    substeps=int(substeps), integrator=integrator, timestep=h,
                    mujoco_version=str(mujoco.__version__))
+    limits = torque_limits(model)
+    if limits is not None:  # as regfb's simulate: samples with a joint at its limit
+        metrics.update(torque_saturated_samples=int(np.count_nonzero(
+            np.any(np.abs(TAU) >= limits, axis=1))) if TAU.size else 0)
     return SimulationResult(t=tt, q=Q, qd=QD, theta_hat=TH, tau=TAU, theta_hat_dot=THD,
                             diagnostics=diag, metrics=metrics, backend=metrics["backend"],
                             mode="sampled", spec_name=str(spec.name))
