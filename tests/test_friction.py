@@ -295,3 +295,26 @@ def test_dh_chain_friction_columns(tmp_path: Path) -> None:
         tau0, _ = (np.array(v).ravel() for v in m["controller"](q, qd, t, 0 * th_hat))
         np.testing.assert_allclose(tau1 - tau0, Yl @ th_hat, rtol=1e-9, atol=1e-10)
         np.testing.assert_allclose(thd1, -L_d @ Yl.T @ (qd - qr), rtol=1e-9, atol=1e-12)
+
+
+def test_mjcf_export_carries_the_plants_joints(gravity_model) -> None:
+    """The MuJoCo export of the plant has its viscous friction as ``damping``, its Coulomb
+    friction as ``frictionloss`` and its armature in MuJoCo's joint-space inertia, which then
+    equals regfb's ``M`` at ``pi_true`` (armature included)."""
+    mujoco = pytest.importorskip("mujoco")
+    from regfb_codegen.emit.mjcf import spec_to_mjcf
+
+    m = gravity_model
+    mj = mujoco.MjModel.from_xml_string(spec_to_mjcf(m.spec))
+    np.testing.assert_array_equal(mj.dof_damping, [VISCOUS, VISCOUS])
+    np.testing.assert_array_equal(mj.dof_frictionloss, [COULOMB, COULOMB])
+    np.testing.assert_array_equal(mj.dof_armature, PLANT_ARMATURE)
+    data = mujoco.MjData(mj)
+    Mm = np.zeros((2, 2))
+    pi = np.array(m.pi_true)
+    for q in (np.array([0.3, -1.1]), np.array([2.0, 0.4])):
+        data.qpos[:] = q
+        mujoco.mj_forward(mj, data)
+        mujoco.mj_fullM(mj, data, Mm)
+        M = np.array(m["dynamics"](q, np.zeros(2), pi)[0])
+        np.testing.assert_allclose(Mm, M, rtol=1e-12, atol=1e-14)

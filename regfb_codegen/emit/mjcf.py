@@ -80,8 +80,10 @@ class JointEffects:
 def joint_effects(spec: Spec, joint: int) -> JointEffects:
     """The drive effects of joint ``joint`` (0-based) that the spec declares.
 
-    Today a spec declares only ``robot.torque_limits``; friction, armature and a gear ratio of
-    the plant map here (one field each of :class:`JointEffects`) when the spec has them.
+    The plant's ``simulation.plant.joints`` map here (``viscous`` -> ``damping``, ``coulomb`` ->
+    ``frictionloss``, ``armature``, the reflected ``gear^2 J_rotor``; MuJoCo's Coulomb friction
+    is its soft constraint, neither regfb's exact sign nor its ``tanh``), and
+    ``robot.torque_limits``; the gear stays 1 (the law commands joint torque).
 
     Parameters
     ----------
@@ -93,10 +95,16 @@ def joint_effects(spec: Spec, joint: int) -> JointEffects:
     Returns
     -------
     JointEffects
-        Zero friction and armature, unit gear, and the joint's torque limit if any.
+        The plant's friction and armature (zero without them), unit gear, and the joint's
+        torque limit if any.
     """
     limits = spec.robot.torque_limits
-    return JointEffects(torque_limit=None if limits is None else float(limits[joint]))
+    plant = spec.simulation.plant_joints
+    pj = None if plant is None else plant[joint]
+    return JointEffects(damping=float(getattr(pj, "viscous", None) or 0.0),
+                        frictionloss=float(getattr(pj, "coulomb", None) or 0.0),
+                        armature=float(getattr(pj, "armature", None) or 0.0),
+                        torque_limit=None if limits is None else float(limits[joint]))
 
 
 def joint_effect_attributes(effects: JointEffects) -> tuple[dict[str, str], dict[str, str]]:
