@@ -1,3 +1,3 @@
 """Stage 5, running: the generated controllers as callables (symbolic, Python, C), the sensor
-models and the closed-loop simulation.
+models, the joint encoders of the sampled loop and the closed-loop simulation.
 """

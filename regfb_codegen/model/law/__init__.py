@@ -7,6 +7,8 @@ frozen dataclass of its expressions and named CasADi functions (equations: ``doc
 - :mod:`~regfb_codegen.model.law.gains`: ``k_p``, ``alpha_x``, ``alpha_r``, ``K_s``, ``L_d``;
 - :mod:`~regfb_codegen.model.law.dynamics`: the robot, Eqs. (1)-(2), its base parameters and
   the model functions ``regressor``, ``dynamics``, ``plant``;
+  - :mod:`~regfb_codegen.model.law.friction`, used by it: the joints' friction and armature
+    (the regressor's extra columns, the plant's friction terms);
 - :mod:`~regfb_codegen.model.law.symbols`: the sizes and every SX symbol of the law;
 - :mod:`~regfb_codegen.model.law.kinematics`: ``x(q)``, ``r(q)`` and their Jacobians, (3)-(6);
 - :mod:`~regfb_codegen.model.law.task`: the feature-point blocks of ``x`` and ``x_d``;

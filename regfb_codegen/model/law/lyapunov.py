@@ -7,7 +7,7 @@ is the right side of (59), not a derivative of ``V``. The model function ``lyapu
 
 With modelled joint friction (``robot.joints``; docs/theory.md, "Friction and armature") the
 right side gains ``-s^T F_v s - sum_i F_c,i s_i (tanh(qd_i / v_s,i) - tanh(qd_r,i / v_s,i))``
-(``F_v``, ``F_c`` the true values, entries of ``theta``): the closed loop (56) on a plant whose
+(``F_v``, ``F_c`` the true values, entries of ``theta``): the closed loop (57) on a plant whose
 friction has the model's form is ``M sdot + C s + B^T k_p v + K_s s + F_v s + F_c (sgn(qd) -
 sgn(qd_r)) + Y_d Delta theta = 0``, and both added terms are ``<= 0`` as ``tanh`` is increasing.
 The armature needs nothing: it is part of ``M(q; theta)`` through its regressor column.
