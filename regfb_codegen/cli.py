@@ -95,6 +95,9 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("spec", metavar="SPEC")
     s.add_argument("--backend", choices=["symbolic", "python", "c"])
     s.add_argument("--mode", choices=["continuous", "sampled"])
+    s.add_argument("--engine", choices=["regfb", "mujoco"],
+                   help="the plant: regfb's own or MuJoCo's (sampled mode; default "
+                   "simulation.engine; MuJoCo: pip install 'regfb[mujoco]')")
     s.add_argument("--duration", type=float, metavar="S")
     s.add_argument("--q0", metavar="Q1,Q2,...",
                    help="initial joint angles [rad], one per joint, comma-separated; numbers or "
@@ -307,8 +310,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         _check_duration(args.duration, float(spec.simulation.rate_hz))
     q0 = None if args.q0 is None else _parse_q0(args.q0, len(spec.robot.links))
     model = _build(spec)
+    engine = args.engine or spec.simulation.engine
+    mode = args.mode or spec.simulation.mode
+    if engine == "mujoco" and mode != "sampled":
+        raise SpecError("the mujoco engine runs the sampled loop only (drop --mode continuous "
+                        "or use --engine regfb)", file=args.spec)
     res = simulate(model, backend=args.backend, mode=args.mode, duration=args.duration,
-                   generated_dir=args.generated, q0=q0)
+                   generated_dir=args.generated, q0=q0, engine=engine)
     out = Path(args.out or Path("runs") / model.name)
     out.mkdir(parents=True, exist_ok=True)
     stem = f"{model.name}_{res.metrics['backend']}_{res.metrics['mode']}"

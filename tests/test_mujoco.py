@@ -400,3 +400,43 @@ def test_simulate_mujoco_rejects_bad_arguments():
                 {"q0": [0.0]}):
         with pytest.raises(ValueError):
             simulate_mujoco(model, **bad)
+
+
+def test_simulate_with_engine_mujoco_is_the_mujoco_loop(tmp_path):
+    """``simulation.engine`` / ``simulate(engine=...)`` / ``regfb simulate --engine`` select the
+    MuJoCo plant: the same run as :func:`simulate_mujoco`, and a located error for a bad value."""
+    import json
+
+    from regfb_codegen.errors import SpecError
+    from regfb_codegen.run.mujoco_engine import simulate_mujoco
+    from regfb_codegen.run.simulation import simulate
+
+    model = _model(ROOT / "specs" / "paper_5_1_singularity.yaml")
+    via = simulate(model, engine="mujoco", duration=0.2)
+    direct = simulate_mujoco(model, duration=0.2)
+    assert via.metrics["engine"] == "mujoco" and np.array_equal(via.q, direct.q)
+    with pytest.raises(ValueError, match="sampled loop only"):
+        simulate(model, engine="mujoco", mode="continuous", duration=0.2)
+    with pytest.raises(ValueError, match="engine must be one of"):
+        simulate(model, engine="bullet", duration=0.2)
+    # the spec key, read by the loader and documented in docs/spec.md
+    src = (ROOT / "specs" / "paper_5_1_singularity.yaml").read_text(encoding="utf-8")
+    assert "\nsimulation:\n" in src and "`simulation.engine`" in (ROOT / "docs" / "spec.md").read_text()
+    spec_m = tmp_path / "m.yaml"
+    spec_m.write_text(src.replace("\nsimulation:\n", "\nsimulation:\n  engine: mujoco\n", 1))
+    assert load_spec(str(spec_m)).simulation.engine == "mujoco"
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(src.replace("\nsimulation:\n", "\nsimulation:\n  engine: bullet\n", 1))
+    with pytest.raises(SpecError) as e:
+        load_spec(str(bad))
+    assert e.value.key == "simulation.engine" and e.value.line == src[: src.index("\nsimulation:\n")].count("\n") + 3
+    p = subprocess.run([sys.executable, "-m", "regfb_codegen", "simulate", str(spec_m),
+                        "--duration", "0.2", "--json", "--out", str(tmp_path / "runs")],
+                       capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    # 0.2 s of a 60 s run: the spec's tracking check fails (exit 1), the run itself is complete
+    assert p.returncode == 1 and "check failed: tracking_error" in p.stderr, p.stderr
+    assert json.loads(p.stdout)["engine"] == "mujoco"
+    p = subprocess.run([sys.executable, "-m", "regfb_codegen", "simulate", str(spec_m),
+                        "--mode", "continuous", "--duration", "0.2"],
+                       capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    assert p.returncode == 2 and "sampled loop only" in p.stderr and "Traceback" not in p.stderr

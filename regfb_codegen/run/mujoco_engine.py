@@ -33,14 +33,11 @@ from typing import Any
 import numpy as np
 
 from regfb_codegen.emit.mjcf import DEFAULT_SUBSTEPS, INTEGRATORS, spec_to_mjcf
+from regfb_codegen.run.actuators import torque_limits
 from regfb_codegen.run.backends import load_backend
+from regfb_codegen.run.diagnostics import sampled_diagnostics
+from regfb_codegen.run.results import SimulationResult, compute_metrics, divergence
 from regfb_codegen.run.sensors import SensorModel, sensor_model
-from regfb_codegen.run.simulation import (
-    SimulationResult,
-    compute_metrics,
-    divergence,
-    torque_limits,
-)
 
 __all__ = ["ENGINE", "mujoco_model", "simulate_mujoco"]
 
@@ -151,10 +148,7 @@ def simulate_mujoco(model: Any, *, duration: float | None = None, substeps: int 
                 sensor)
     wall = time.perf_counter() - wall0
     tt, Q, QD, TH, TAU, THD, calls, ok, msg, meas = run
-    if sensor is None:
-        diag = _diagnostics(model, tt, Q, QD, TH)
-    else:
-        diag = _diagnostics_measured(model, tt, Q, QD, TH, meas, sensor)
+    diag = sampled_diagnostics(model, tt, Q, QD, TH, meas, sensor)
     with np.errstate(all="ignore"):  # a diverging run overflows on the way
         metrics = compute_metrics(tt, TAU, diag, period=float(spec.features[0].trajectory.period))
     found = divergence(tt, {"q": Q, "qd": QD, "theta_hat": TH, "tau": TAU, "theta_hat_dot": THD,
@@ -222,59 +216,3 @@ def _loop(mujoco: Any, mj: Any, data: Any, ctrl: Any, tgrid: np.ndarray, th0: np
             meas["r_meas"] = np.array([m[2] for m in log])
     return (tgrid[:last], Q[:last], QD[:last], TH[:last], TAU[:last], THD[:last], calls, ok, msg,
             meas)
-
-
-def _diagnostics(model: Any, tt: np.ndarray, Q: np.ndarray, QD: np.ndarray,
-                 TH: np.ndarray) -> dict[str, np.ndarray]:
-    """Every output of ``diagnostics`` at the samples (``theta = model.theta_true``), time-major:
-    ``(N,)`` for a scalar output, else ``(N, k)``."""
-    D = model.functions["diagnostics"]
-    N = tt.size
-    if N == 0:
-        return {k: np.zeros((0,) if D.nnz_out(i) == 1 else (0, D.nnz_out(i)))
-                for i, k in enumerate(D.name_out())}
-    theta = np.asarray(model.theta_true, dtype=float)
-    out = D.map(N)(Q.T, QD.T, tt.reshape(1, -1), TH.T, theta)
-    if not isinstance(out, (list, tuple)):
-        out = [out]
-    res = {}
-    for name, v in zip(D.name_out(), out, strict=True):
-        a = np.asarray(v, dtype=float).T
-        res[name] = a[:, 0].copy() if a.shape[1] == 1 else a.copy()
-    return res
-
-
-def _diagnostics_measured(model: Any, tt: np.ndarray, Q: np.ndarray, QD: np.ndarray,
-                          TH: np.ndarray, meas: dict[str, np.ndarray],
-                          sensor: SensorModel) -> dict[str, np.ndarray]:
-    """``diagnostics_measured`` at the measurements, as regfb's sampled loop reports them: ``V``
-    of (58) from the true state (an invisible point's zeros replaced by its true image), ``x``
-    the true noise-free reading, plus ``x_meas``, ``visible`` (and ``r_meas``)."""
-    D = model.functions["diagnostics_measured"]
-    N = tt.size
-    n_x = D.size1_in("x_meas")
-    if N == 0:
-        res = {k: np.zeros((0,) if D.nnz_out(i) == 1 else (0, D.nnz_out(i)))
-               for i, k in enumerate(D.name_out())}
-        res.update(x_meas=np.zeros((0, n_x)), visible=np.zeros((0, D.size1_in("visible"))))
-        return res
-    x_true = np.array(sensor.true_x.map(N)(Q.T)).T.reshape(N, n_x)
-    x_diag = meas["x_meas"].copy()
-    for i, b in enumerate(sensor.blocks):
-        hidden = meas["visible"][:, i] < 0.5
-        x_diag[hidden, b] = x_true[hidden, b]
-    theta = np.asarray(model.theta_true, dtype=float)
-    args = [Q.T, QD.T, tt.reshape(1, -1), TH.T, theta, x_diag.T, meas["visible"].T]
-    if "r_meas" in D.name_in():
-        args.append(meas["r_meas"].T)
-    out = D.map(N)(*args)
-    res = {}
-    for name, v in zip(D.name_out(), out, strict=True):
-        a = np.asarray(v, dtype=float).T
-        res[name] = a[:, 0].copy() if a.shape[1] == 1 else a.copy()
-    res["x"] = x_true
-    res["x_meas"] = meas["x_meas"].copy()
-    res["visible"] = meas["visible"].copy()
-    if "r_meas" in meas:
-        res["r_meas"] = meas["r_meas"].copy()
-    return res

@@ -72,6 +72,9 @@ import casadi as ca
 import numpy as np
 
 from regfb_codegen.core.numeric import FastFunction
+from regfb_codegen.errors import ToolError
+from regfb_codegen.run.actuators import saturate, torque_limits
+from regfb_codegen.run.diagnostics import sampled_diagnostics
 from regfb_codegen.run.results import SimulationResult, compute_metrics, divergence, jsonable
 
 __all__ = [
@@ -84,12 +87,15 @@ __all__ = [
     "jsonable",
     "BACKENDS",
     "MODES",
+    "ENGINES",
 ]
 
 #: Backend names accepted by :func:`simulate` (a backend object is accepted too).
 BACKENDS: tuple[str, ...] = ("symbolic", "python", "c")
 #: Simulation modes accepted by :func:`simulate`.
 MODES: tuple[str, ...] = ("continuous", "sampled")
+#: Plants accepted by :func:`simulate`: regfb's own, or MuJoCo's (:mod:`regfb_codegen.run.mujoco_engine`).
+ENGINES: tuple[str, ...] = ("regfb", "mujoco")
 
 #: Default explicit Runge-Kutta method of the continuous mode (see :func:`simulate`).
 DEFAULT_METHOD = "LSODA"
@@ -190,30 +196,6 @@ def rk4_plant_step(model: Any, period: float, substeps: int = 4,
                        ["q_next", "qd_next"])
 
 
-def torque_limits(model: Any) -> np.ndarray | None:
-    """The actuator limits ``robot.torque_limits`` [N m] as an array, or ``None`` (no limit).
-
-    Parameters
-    ----------
-    model : Model
-        The built model.
-
-    Returns
-    -------
-    numpy.ndarray or None
-        One limit per joint; the plant receives ``clip(tau, -limit, limit)``, as the firmware
-        ``step`` clamps its torque.
-    """
-    robot = getattr(model.spec, "robot", None)
-    limits = getattr(robot, "torque_limits", None)
-    return None if limits is None else np.asarray(limits, dtype=float)
-
-
-def _saturate(tau: np.ndarray, limits: np.ndarray | None) -> np.ndarray:
-    """``tau`` clamped to ``[-limits, limits]`` (``tau`` itself without limits)."""
-    return tau if limits is None else np.clip(tau, -limits, limits)
-
-
 def _closed_loop_rhs(model: Any) -> ca.Function:
     """``rhs(t, z) -> dz`` of controller + plant as one CasADi function (symbolic backend)."""
     ctrl, plant = model.functions["controller"], model.functions["plant"]
@@ -236,7 +218,8 @@ def simulate(model: Any, *, backend: Any = None, mode: str | None = None,
              duration: float | None = None, generated_dir: str | None = None,
              method: str = DEFAULT_METHOD, substeps: int = 4, rate_hz: float | None = None,
              rtol: float | None = None, atol: float | None = None,
-             max_steps: int = 2_000_000, q0: Any = None) -> SimulationResult:
+             max_steps: int = 2_000_000, q0: Any = None,
+             engine: str | None = None) -> SimulationResult:
     """Run the closed loop of a controller backend and the true plant.
 
     Parameters
@@ -273,6 +256,11 @@ def simulate(model: Any, *, backend: Any = None, mode: str | None = None,
     q0 : array_like, optional
         Initial joint angles [rad], n values; default ``spec.simulation.q0`` (``regfb simulate
         --q0``).
+    engine : {"regfb", "mujoco"}, optional
+        The plant: regfb's own (the model's ``plant`` function) or MuJoCo's
+        (:func:`regfb_codegen.run.mujoco_engine.simulate_mujoco`, sampled mode only, the
+        generated C controller unless ``backend`` is an object). Default
+        ``spec.simulation.engine``.
 
     Returns
     -------
@@ -298,6 +286,12 @@ def simulate(model: Any, *, backend: Any = None, mode: str | None = None,
     mode = sim.mode if mode is None else mode
     if mode not in MODES:
         raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+    engine = getattr(sim, "engine", "regfb") if engine is None else engine
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
+    if engine == "mujoco":
+        return _simulate_on_mujoco(model, sim.backend if backend is None else backend, mode, duration, generated_dir, substeps,
+                                   rate_hz, q0)
     backend = sim.backend if backend is None else backend
     duration = float(sim.duration if duration is None else duration)
     rate = float(sim.rate_hz if rate_hz is None else rate_hz)
@@ -321,7 +315,7 @@ def simulate(model: Any, *, backend: Any = None, mode: str | None = None,
     wall = time.perf_counter() - wall0
     tt, q, qd, th, tau, thd, steps, ok, msg, meas = run
 
-    diag = _diagnostics(model, tt, q, qd, th, meas, sensor)
+    diag = sampled_diagnostics(model, tt, q, qd, th, meas, sensor)
     metrics, outcome = _run_metrics(model, tt, {"q": q, "qd": qd, "theta_hat": th, "tau": tau,
                                                 "theta_hat_dot": thd}, diag, ok, msg)
     metrics.update(backend=kind, mode=mode, steps=int(steps), duration=float(tt[-1] if tt.size
@@ -332,6 +326,28 @@ def simulate(model: Any, *, backend: Any = None, mode: str | None = None,
     return SimulationResult(t=tt, q=q, qd=qd, theta_hat=th, tau=tau, theta_hat_dot=thd,
                             diagnostics=diag, metrics=jsonable(metrics), backend=kind, mode=mode,
                             spec_name=str(getattr(model.spec, "name", "")))
+
+
+def _simulate_on_mujoco(model: Any, backend: Any, mode: str, duration: float | None,
+                        generated_dir: str | None, substeps: int, rate_hz: float | None,
+                        q0: Any) -> SimulationResult:
+    """``engine = "mujoco"``: the sampled loop with MuJoCo as the plant (the generated C
+    controller, or ``backend`` when it is an object)."""
+    from regfb_codegen.run.mujoco_engine import simulate_mujoco
+
+    try:
+        import mujoco  # noqa: F401
+    except ImportError as e:
+        raise ToolError("the mujoco engine needs the mujoco package: pip install "
+                        "'regfb[mujoco]'") from e
+    if mode != "sampled":
+        raise ValueError("the mujoco engine runs the sampled loop only (mode 'sampled'), got "
+                         f"mode {mode!r}")
+    obj = backend
+    if isinstance(backend, str):  # the C library is simulate_mujoco's default
+        obj = None if backend == "c" else _resolve_backend(model, backend, generated_dir)[0]
+    return simulate_mujoco(model, duration=duration, substeps=substeps, rate_hz=rate_hz,
+                           generated_dir=generated_dir, q0=q0, backend=obj)
 
 
 def _initial_state(model: Any, q0: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -455,7 +471,7 @@ def _run_sampled(model, obj, kind, tgrid, q0, qd0, th0, T, substeps, sensor=None
             ok, msg, last = False, f"non-finite controller output at t = {tgrid[k]:.6g} s", k
             break
         if limits is not None:
-            TAU[k] = _saturate(TAU[k], limits)
+            TAU[k] = saturate(TAU[k], limits)
         if k + 1 < N:
             qn, qdn = step(q, qd, TAU[k])
             q, qd = qn.copy(), qdn.copy()
@@ -486,7 +502,7 @@ def _run_continuous(model, obj, kind, tgrid, q0, qd0, th0, method, rtol, atol, m
             calls[0] += 1
             q, qd, th = z[:n], z[n:2 * n], z[2 * n:]
             tau, thd = ctrl_m(q, qd, t, th, sensor.measure(q))
-            qdd = plant_m(q, qd, _saturate(tau, limits), pi_m)[0]
+            qdd = plant_m(q, qd, saturate(tau, limits), pi_m)[0]
             return np.concatenate([qd, qdd, thd])
     elif isinstance(obj, _SymbolicBackend):
         f = FastFunction(_closed_loop_rhs(model))
@@ -503,7 +519,7 @@ def _run_continuous(model, obj, kind, tgrid, q0, qd0, th0, method, rtol, atol, m
             calls[0] += 1
             q, qd, th = z[:n], z[n:2 * n], z[2 * n:]
             tau, thd = ctrl(q, qd, t, th)
-            qdd = plant(q, qd, _saturate(tau, limits), pi)[0]
+            qdd = plant(q, qd, saturate(tau, limits), pi)[0]
             return np.concatenate([qd, qdd, thd])
 
     from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau
@@ -548,10 +564,10 @@ def _run_continuous(model, obj, kind, tgrid, q0, qd0, th0, method, rtol, atol, m
         TAU, THD = np.empty_like(Q), np.empty_like(TH)
         for k in range(tt.size):
             TAU[k], THD[k] = ctrl_m(Q[k], QD[k], tt[k], TH[k], log[k])
-        return (tt, Q, QD, TH, _saturate(TAU, limits), THD, calls[0], ok, msg,
+        return (tt, Q, QD, TH, saturate(TAU, limits), THD, calls[0], ok, msg,
                 _stack_meas(log))
     TAU, THD = _controller_on_samples(model, obj, tt, Q, QD, TH)
-    return tt, Q, QD, TH, _saturate(TAU, limits), THD, calls[0], ok, msg, None
+    return tt, Q, QD, TH, saturate(TAU, limits), THD, calls[0], ok, msg, None
 
 
 def _controller_on_samples(model, obj, tt, Q, QD, TH):
@@ -568,60 +584,3 @@ def _controller_on_samples(model, obj, tt, Q, QD, TH):
     for k in range(N):
         TAU[k], THD[k] = ctrl(Q[k], QD[k], tt[k], TH[k])
     return TAU, THD
-
-
-def _diagnostics(model, tt, Q, QD, TH, meas=None, sensor=None) -> dict[str, np.ndarray]:
-    """Every output of ``diagnostics`` at the samples, vectorised with ``map`` (with a sensor:
-    ``diagnostics_measured`` at the measurements, ``x`` the true reading, plus the
-    measurements)."""
-    if meas is not None and sensor is not None:
-        return _diagnostics_measured(model, tt, Q, QD, TH, meas, sensor)
-    theta = np.asarray(model.theta_true, dtype=float)
-    return _mapped_outputs(model.functions["diagnostics"], tt.size,
-                           lambda: [Q.T, QD.T, tt.reshape(1, -1), TH.T, theta])
-
-
-def _mapped_outputs(D: ca.Function, N: int, args: Callable[[], list]) -> dict[str, np.ndarray]:
-    """The outputs of ``D`` over N samples, by name, time-major (``(N,)`` for a scalar, else
-    ``(N, k)``); ``args()`` gives the column-stacked inputs (called only when N > 0)."""
-    names = D.name_out()
-    if N == 0:
-        return {k: np.zeros((0,) if D.nnz_out(i) == 1 else (0, D.nnz_out(i)))
-                for i, k in enumerate(names)}
-    out = D.map(N)(*args())
-    if not isinstance(out, (list, tuple)):
-        out = [out]
-    res = {}
-    for k, v in zip(names, out, strict=True):
-        a = np.asarray(v, dtype=float).T  # (N, k)
-        res[k] = a[:, 0].copy() if a.shape[1] == 1 else a.copy()
-    return res
-
-
-def _diagnostics_measured(model, tt, Q, QD, TH, meas, sensor) -> dict[str, np.ndarray]:
-    D = model.functions["diagnostics_measured"]
-    N = tt.size
-    theta = np.asarray(model.theta_true, dtype=float)
-    n_x = D.size1_in("x_meas")
-    if N == 0:
-        res = _mapped_outputs(D, 0, list)
-        res.update(x_meas=np.zeros((0, n_x)), visible=np.zeros((0, D.size1_in("visible"))))
-        return res
-    x_true = np.array(sensor.true_x.map(N)(Q.T)).T.reshape(N, n_x)
-    # V of (58) is a function of the true state: where a point is invisible (its measurement is
-    # zeros) the diagnostics use its true image; de_x and w are masked by visible anyway
-    x_diag = meas["x_meas"].copy()
-    for i, b in enumerate(sensor.blocks):
-        hid = meas["visible"][:, i] < 0.5
-        x_diag[hid, b] = x_true[hid, b]
-    args = [Q.T, QD.T, tt.reshape(1, -1), TH.T, theta, x_diag.T, meas["visible"].T]
-    if "r_meas" in D.name_in():
-        args.append(meas["r_meas"].T)
-    res = _mapped_outputs(D, N, lambda: args)
-    res.pop("x")
-    res["x_meas"] = meas["x_meas"].copy()
-    res["x"] = x_true
-    res["visible"] = meas["visible"].reshape(N, -1).copy()
-    if "r_meas" in meas:
-        res["r_meas"] = meas["r_meas"].copy()
-    return res

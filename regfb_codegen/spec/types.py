@@ -424,6 +424,8 @@ class Simulation:
     atol: float = 1e-11
     mode: Literal["continuous", "sampled"] = "sampled"
     backend: Literal["symbolic", "python", "c"] = "c"
+    #: the plant: regfb's own (``plant`` function) or MuJoCo's (regfb_codegen.run.mujoco_engine)
+    engine: Literal["regfb", "mujoco"] = "regfb"
     #: upper bounds on simulation metrics, e.g. (("tracking_error_max_last_period", 1e-3),)
     checks: tuple[tuple[str, float], ...] = ()
     sensor_x: Sensor | None = None

@@ -74,7 +74,7 @@ def read(value: Any, chk: Checker, state: LoadState) -> Simulation:
         value,
         "simulation",
         ("q0", "duration", "rate_hz"),
-        ("plant", "qd0", "rtol", "atol", "mode", "backend", "checks", "sensors"),
+        ("plant", "qd0", "rtol", "atol", "mode", "backend", "engine", "checks", "sensors"),
     )
     n = state.n
     why = f" (one per joint: {n} joints)"
@@ -89,6 +89,10 @@ def read(value: Any, chk: Checker, state: LoadState) -> Simulation:
     backend: Any = c.choice(
         m.get("backend", "c"), "simulation.backend", ("symbolic", "python", "c")
     )
+    engine: Any = c.choice(m.get("engine", "regfb"), "simulation.engine", ("regfb", "mujoco"))
+    if engine == "mujoco" and mode != "sampled":
+        raise c.error("simulation.engine", "the mujoco engine runs the sampled loop only: "
+                      "expected simulation.mode 'sampled', found 'continuous'")
     checks: list[tuple[str, float]] = []
     if "checks" in m:
         cm = c.mapping(m["checks"], "simulation.checks", (), CHECK_KEYS)
@@ -118,6 +122,7 @@ def read(value: Any, chk: Checker, state: LoadState) -> Simulation:
         atol=c.number(m.get("atol", 1e-11), "simulation.atol", "atol", gt=0),
         mode=mode,
         backend=backend,
+        engine=engine,
     )
 
 

@@ -1,0 +1,37 @@
+"""The actuators between the controller and the plant: the torque limits ``robot.torque_limits``.
+
+The simulated plant, with regfb's plant or MuJoCo's, receives ``clip(tau, -limit, limit)``, as the
+firmware ``step`` clamps its torque (docs/spec.md, ``robot``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+__all__ = ["torque_limits", "saturate"]
+
+
+def torque_limits(model: Any) -> np.ndarray | None:
+    """The actuator limits ``robot.torque_limits`` [N m] as an array, or ``None`` (no limit).
+
+    Parameters
+    ----------
+    model : Model
+        The built model.
+
+    Returns
+    -------
+    numpy.ndarray or None
+        One limit per joint; the plant receives ``clip(tau, -limit, limit)``, as the firmware
+        ``step`` clamps its torque.
+    """
+    robot = getattr(model.spec, "robot", None)
+    limits = getattr(robot, "torque_limits", None)
+    return None if limits is None else np.asarray(limits, dtype=float)
+
+
+def saturate(tau: np.ndarray, limits: np.ndarray | None) -> np.ndarray:
+    """``tau`` clamped to ``[-limits, limits]`` (``tau`` itself without limits)."""
+    return tau if limits is None else np.clip(tau, -limits, limits)

@@ -1,0 +1,76 @@
+"""The diagnostics of a run at its samples: every output of the model's ``diagnostics`` function
+(or ``diagnostics_measured`` with sensor models), evaluated after the run, vectorised with
+CasADi's ``map``, at ``theta = model.theta_true`` (``V`` of Eq. 58 is a function of the true
+state). Shared by regfb's simulation and the MuJoCo engine.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["sampled_diagnostics", "mapped_outputs"]
+
+
+def sampled_diagnostics(model: Any, tt: np.ndarray, Q: np.ndarray, QD: np.ndarray,
+                        TH: np.ndarray, meas: dict[str, np.ndarray] | None = None,
+                        sensor: Any = None) -> dict[str, np.ndarray]:
+    """Every output of ``diagnostics`` at the samples, vectorised with ``map`` (with a sensor:
+    ``diagnostics_measured`` at the measurements, ``x`` the true reading, plus the
+    measurements)."""
+    if meas is not None and sensor is not None:
+        return _diagnostics_measured(model, tt, Q, QD, TH, meas, sensor)
+    theta = np.asarray(model.theta_true, dtype=float)
+    return mapped_outputs(model.functions["diagnostics"], tt.size,
+                           lambda: [Q.T, QD.T, tt.reshape(1, -1), TH.T, theta])
+
+
+def mapped_outputs(D: ca.Function, N: int, args: Callable[[], list]) -> dict[str, np.ndarray]:
+    """The outputs of ``D`` over N samples, by name, time-major (``(N,)`` for a scalar, else
+    ``(N, k)``); ``args()`` gives the column-stacked inputs (called only when N > 0)."""
+    names = D.name_out()
+    if N == 0:
+        return {k: np.zeros((0,) if D.nnz_out(i) == 1 else (0, D.nnz_out(i)))
+                for i, k in enumerate(names)}
+    out = D.map(N)(*args())
+    if not isinstance(out, (list, tuple)):
+        out = [out]
+    res = {}
+    for k, v in zip(names, out, strict=True):
+        a = np.asarray(v, dtype=float).T  # (N, k)
+        res[k] = a[:, 0].copy() if a.shape[1] == 1 else a.copy()
+    return res
+
+
+def _diagnostics_measured(model: Any, tt: np.ndarray, Q: np.ndarray, QD: np.ndarray,
+                          TH: np.ndarray, meas: dict[str, np.ndarray],
+                          sensor: Any) -> dict[str, np.ndarray]:
+    D = model.functions["diagnostics_measured"]
+    N = tt.size
+    theta = np.asarray(model.theta_true, dtype=float)
+    n_x = D.size1_in("x_meas")
+    if N == 0:
+        res = mapped_outputs(D, 0, list)
+        res.update(x_meas=np.zeros((0, n_x)), visible=np.zeros((0, D.size1_in("visible"))))
+        return res
+    x_true = np.array(sensor.true_x.map(N)(Q.T)).T.reshape(N, n_x)
+    # V of (58) is a function of the true state: where a point is invisible (its measurement is
+    # zeros) the diagnostics use its true image; de_x and w are masked by visible anyway
+    x_diag = meas["x_meas"].copy()
+    for i, b in enumerate(sensor.blocks):
+        hid = meas["visible"][:, i] < 0.5
+        x_diag[hid, b] = x_true[hid, b]
+    args = [Q.T, QD.T, tt.reshape(1, -1), TH.T, theta, x_diag.T, meas["visible"].T]
+    if "r_meas" in D.name_in():
+        args.append(meas["r_meas"].T)
+    res = mapped_outputs(D, N, lambda: args)
+    res.pop("x")
+    res["x_meas"] = meas["x_meas"].copy()
+    res["x"] = x_true
+    res["visible"] = meas["visible"].reshape(N, -1).copy()
+    if "r_meas" in meas:
+        res["r_meas"] = meas["r_meas"].copy()
+    return res
