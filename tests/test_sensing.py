@@ -148,3 +148,19 @@ def test_all_off_keeps_the_c_loop(tmp_path: Path) -> None:
                  mode="sampled", duration=1.0, generated_dir=gen)
     assert not np.array_equal(a.tau, c.tau)
     np.testing.assert_array_equal(c.diagnostics["q_meas"][1:], c.q[:-1])
+
+
+def test_mujoco_engine_reads_the_same_encoders(tmp_path: Path) -> None:
+    """MuJoCo as the plant: sensing all off is the run without the key, bit for bit, and a
+    delay of d samples feeds the controller MuJoCo's state of d samples before."""
+    pytest.importorskip("mujoco")
+    gen = str(ROOT / "generated" / "paper_5_1_singularity")
+    kw = {"engine": "mujoco", "mode": "sampled", "duration": 0.5, "generated_dir": gen}
+    a = simulate(build(load_spec(BASE)), **kw)
+    b = simulate(_model(tmp_path, {"noise_std": 0.0}), **kw)
+    assert np.array_equal(a.tau, b.tau) and np.array_equal(a.q, b.q)
+    c = simulate(_model(tmp_path, {"delay_samples": 2, "encoder_counts": 65536}, "mj.yaml"),
+                 **kw)
+    delta = 2 * math.pi / 65536
+    src = np.maximum(np.arange(c.t.size) - 2, 0)
+    np.testing.assert_array_equal(c.diagnostics["q_meas"], delta * np.round(c.q[src] / delta))

@@ -21,7 +21,9 @@ measured figures.
 With sensor models (``simulation.sensors``, :mod:`regfb_codegen.run.sensors`) the controller
 under test is ``controller_measured``, fed at every sample with the true sensors' reading of
 MuJoCo's state, as in regfb's sampled loop; the diagnostics are then those of the measured law,
-``x`` the true noise-free reading, plus ``x_meas``, ``visible`` (and ``r_meas``).
+``x`` the true noise-free reading, plus ``x_meas``, ``visible`` (and ``r_meas``). With
+``simulation.sensing`` the controller reads MuJoCo's joints through the same encoder model
+(:mod:`regfb_codegen.run.sensing`) and ``q_meas``, ``qd_meas`` are added.
 """
 
 from __future__ import annotations
@@ -33,14 +35,12 @@ from typing import Any
 import numpy as np
 
 from regfb_codegen.emit.mjcf import DEFAULT_SUBSTEPS, INTEGRATORS, spec_to_mjcf
+from regfb_codegen.run.actuators import torque_limits
 from regfb_codegen.run.backends import load_backend
+from regfb_codegen.run.diagnostics import sampled_diagnostics
+from regfb_codegen.run.results import SimulationResult, compute_metrics, divergence
+from regfb_codegen.run.sensing import JointEncoders, joint_encoders
 from regfb_codegen.run.sensors import SensorModel, sensor_model
-from regfb_codegen.run.simulation import (
-    SimulationResult,
-    compute_metrics,
-    divergence,
-    torque_limits,
-)
 
 __all__ = ["ENGINE", "mujoco_model", "simulate_mujoco"]
 
@@ -148,13 +148,12 @@ def simulate_mujoco(model: Any, *, duration: float | None = None, substeps: int 
     sensor = sensor_model(model)  # a fresh one: its noise generators start from their seeds
     wall0 = time.perf_counter()
     run = _loop(mujoco, mj, data, ctrl, tgrid, th0, period, int(substeps), torque_limits(model),
-                sensor)
+                sensor, joint_encoders(model, period))
     wall = time.perf_counter() - wall0
     tt, Q, QD, TH, TAU, THD, calls, ok, msg, meas = run
-    if sensor is None:
-        diag = _diagnostics(model, tt, Q, QD, TH)
-    else:
-        diag = _diagnostics_measured(model, tt, Q, QD, TH, meas, sensor)
+    diag = sampled_diagnostics(model, tt, Q, QD, TH, meas, sensor)
+    if meas is not None and "q_meas" in meas:  # simulation.sensing: the joint readings
+        diag.update(q_meas=meas["q_meas"], qd_meas=meas["qd_meas"])
     with np.errstate(all="ignore"):  # a diverging run overflows on the way
         metrics = compute_metrics(tt, TAU, diag, period=float(spec.features[0].trajectory.period))
     found = divergence(tt, {"q": Q, "qd": QD, "theta_hat": TH, "tau": TAU, "theta_hat_dot": THD,
@@ -179,27 +178,33 @@ def simulate_mujoco(model: Any, *, duration: float | None = None, substeps: int 
 
 def _loop(mujoco: Any, mj: Any, data: Any, ctrl: Any, tgrid: np.ndarray, th0: np.ndarray,
           period: float, substeps: int, limits: np.ndarray | None,
-          sensor: SensorModel | None) -> tuple:
+          sensor: SensorModel | None, encoders: JointEncoders | None = None) -> tuple:
     """The zero-order-hold loop; stops at the first non-finite controller output or state.
-    With a sensor model the measured law is called on the sensors' reading of the state."""
+    With a sensor model the measured law is called on the sensors' reading of the state; with
+    ``simulation.sensing`` the controller reads the joint encoders
+    (:mod:`~regfb_codegen.run.sensing`)."""
     N, n, p = tgrid.size, mj.nq, th0.size
     Q, QD, TH = np.empty((N, n)), np.empty((N, n)), np.empty((N, p))
     TAU, THD = np.empty((N, n)), np.empty((N, p))
     th = th0.copy()
     ok, msg, last, calls = True, "ok", N, 0
     log: list[tuple] = []
+    joints: list[tuple[np.ndarray, np.ndarray]] = []
     for k in range(N):
         q, qd = data.qpos.copy(), data.qvel.copy()
         Q[k], QD[k], TH[k] = q, qd, th
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
             ok, msg, last = False, f"non-finite MuJoCo state at t = {tgrid[k]:.6g} s", k
             break
+        qc, qdc = (q, qd) if encoders is None else encoders.read(q, qd)
+        joints.append((qc, qdc))
         if sensor is None:
-            tau, thd = ctrl.controller(q, qd, tgrid[k], th)
+            tau, thd = ctrl.controller(qc, qdc, tgrid[k], th)
         else:
             x, vis, r = sensor.measure(q)
             log.append((x, vis, r))
-            args = (q, qd, tgrid[k], th, x, vis) if r is None else (q, qd, tgrid[k], th, x, vis, r)
+            args = ((qc, qdc, tgrid[k], th, x, vis) if r is None
+                    else (qc, qdc, tgrid[k], th, x, vis, r))
             tau, thd = ctrl.controller_measured(*args)
         calls += 1
         TAU[k] = np.asarray(tau, dtype=float).reshape(-1)
@@ -220,61 +225,8 @@ def _loop(mujoco: Any, mj: Any, data: Any, ctrl: Any, tgrid: np.ndarray, th0: np
                 "visible": np.array([m[1] for m in log]).reshape(len(log), -1)}
         if log and log[0][2] is not None:
             meas["r_meas"] = np.array([m[2] for m in log])
+    if encoders is not None:
+        meas = {**(meas or {}), "q_meas": np.array([j[0] for j in joints[:last]]),
+                "qd_meas": np.array([j[1] for j in joints[:last]])}
     return (tgrid[:last], Q[:last], QD[:last], TH[:last], TAU[:last], THD[:last], calls, ok, msg,
             meas)
-
-
-def _diagnostics(model: Any, tt: np.ndarray, Q: np.ndarray, QD: np.ndarray,
-                 TH: np.ndarray) -> dict[str, np.ndarray]:
-    """Every output of ``diagnostics`` at the samples (``theta = model.theta_true``), time-major:
-    ``(N,)`` for a scalar output, else ``(N, k)``."""
-    D = model.functions["diagnostics"]
-    N = tt.size
-    if N == 0:
-        return {k: np.zeros((0,) if D.nnz_out(i) == 1 else (0, D.nnz_out(i)))
-                for i, k in enumerate(D.name_out())}
-    theta = np.asarray(model.theta_true, dtype=float)
-    out = D.map(N)(Q.T, QD.T, tt.reshape(1, -1), TH.T, theta)
-    if not isinstance(out, (list, tuple)):
-        out = [out]
-    res = {}
-    for name, v in zip(D.name_out(), out, strict=True):
-        a = np.asarray(v, dtype=float).T
-        res[name] = a[:, 0].copy() if a.shape[1] == 1 else a.copy()
-    return res
-
-
-def _diagnostics_measured(model: Any, tt: np.ndarray, Q: np.ndarray, QD: np.ndarray,
-                          TH: np.ndarray, meas: dict[str, np.ndarray],
-                          sensor: SensorModel) -> dict[str, np.ndarray]:
-    """``diagnostics_measured`` at the measurements, as regfb's sampled loop reports them: ``V``
-    of (58) from the true state (an invisible point's zeros replaced by its true image), ``x``
-    the true noise-free reading, plus ``x_meas``, ``visible`` (and ``r_meas``)."""
-    D = model.functions["diagnostics_measured"]
-    N = tt.size
-    n_x = D.size1_in("x_meas")
-    if N == 0:
-        res = {k: np.zeros((0,) if D.nnz_out(i) == 1 else (0, D.nnz_out(i)))
-               for i, k in enumerate(D.name_out())}
-        res.update(x_meas=np.zeros((0, n_x)), visible=np.zeros((0, D.size1_in("visible"))))
-        return res
-    x_true = np.array(sensor.true_x.map(N)(Q.T)).T.reshape(N, n_x)
-    x_diag = meas["x_meas"].copy()
-    for i, b in enumerate(sensor.blocks):
-        hidden = meas["visible"][:, i] < 0.5
-        x_diag[hidden, b] = x_true[hidden, b]
-    theta = np.asarray(model.theta_true, dtype=float)
-    args = [Q.T, QD.T, tt.reshape(1, -1), TH.T, theta, x_diag.T, meas["visible"].T]
-    if "r_meas" in D.name_in():
-        args.append(meas["r_meas"].T)
-    out = D.map(N)(*args)
-    res = {}
-    for name, v in zip(D.name_out(), out, strict=True):
-        a = np.asarray(v, dtype=float).T
-        res[name] = a[:, 0].copy() if a.shape[1] == 1 else a.copy()
-    res["x"] = x_true
-    res["x_meas"] = meas["x_meas"].copy()
-    res["visible"] = meas["visible"].copy()
-    if "r_meas" in meas:
-        res["r_meas"] = meas["r_meas"].copy()
-    return res
