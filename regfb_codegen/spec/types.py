@@ -341,11 +341,17 @@ class DesiredInternal:
 @dataclass(frozen=True)
 class TaskRegion:
     """Task-oriented region of Eqs. (26)-(27), (39): absolute boundary positions per axis and side
-    (``lower`` used where ``x_k <= x_dk``, ``upper`` otherwise) and gain ``k_T``."""
+    (``lower`` used where ``x_k <= x_dk``, ``upper`` otherwise) and gain ``k_T``.
+
+    ``boundary`` selects how the side is chosen: ``"per_side"`` is the paper's switch of (27);
+    ``"smooth"`` blends the two sides' boundary distances over ``|x_k - x_dk| < width`` (a
+    documented deviation, docs/theory.md "Smooth task boundary"; ``width`` is 0 for per_side)."""
 
     lower: Vec
     upper: Vec
     k_T: float
+    boundary: str = "per_side"
+    width: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -35,6 +35,9 @@ __all__ = [
     "unit_superellipse_points",
     "task_function",
     "task_boundary",
+    "boundary_switch",
+    "task_boundary_distance",
+    "task_speed_ratio",
     "weight_external",
     "weight_internal",
     "weight",
@@ -128,8 +131,70 @@ def task_boundary(x: ca.SX, x_d: ca.SX, task: TaskRegion) -> ca.SX:
     )
 
 
+def boundary_switch(e: ca.SX, width: float) -> ca.SX:
+    """C^2 switch ``sigma(e)`` of the smooth task boundary: exactly 0 for ``e <= -width``, exactly
+    1 for ``e >= width``, ``6 s^5 - 15 s^4 + 10 s^3`` with ``s = (e/width + 1)/2`` in between
+    (its first and second derivatives vanish at both ends; docs/theory.md, "Smooth task
+    boundary")."""
+    s = ca.fmin(1, ca.fmax(0, (e / width + 1) * 0.5))
+    return s * s * s * (10 + s * (6 * s - 15))
+
+
+def task_boundary_distance(x: ca.SX, x_d: ca.SX, task: TaskRegion) -> ca.SX:
+    """Distances ``b_k = |x_bk - x_dk| > 0`` from ``x_d`` to the task boundary on ``x``'s side.
+
+    ``per_side``: Eq. (27), ``x_dk - lower_k`` where ``x_k <= x_dk``, else ``upper_k - x_dk``.
+    ``smooth`` (a deviation from the paper): ``(1 - sigma) (x_dk - lower_k) + sigma
+    (upper_k - x_dk)`` with ``sigma = boundary_switch(x_k - x_dk, width)``, equal to the per-side
+    distance wherever ``|x_k - x_dk| >= width`` and C^2 across the plane ``x_k = x_dk``.
+    """
+    out = []
+    for k in range(x.shape[0]):
+        lo = x_d[k] - task.lower[k]
+        up = task.upper[k] - x_d[k]
+        if task.boundary == "smooth":
+            sig = boundary_switch(x[k] - x_d[k], task.width)
+            out.append((1 - sig) * lo + sig * up)
+        else:
+            out.append(ca.if_else(x[k] <= x_d[k], lo, up))
+    return ca.vertcat(*out)
+
+
+def task_speed_ratio(x: ca.SX, x_d: ca.SX, task: TaskRegion) -> ca.SX:
+    """The factor ``(x_bk - x_k)/(x_bk - x_dk)`` of Eqs. (50)-(51), one per axis.
+
+    It is ``-(d T_k/d x_dk) / (d T_k/d x_k)`` for the term ``T_k`` of (27), which turns the
+    explicit time dependence of ``P_T`` into ``-(dP_T/dx) xd_a`` in ``V-dot`` (Appendix B). For
+    ``boundary: smooth`` the same identity gives ``1 - e (2 sigma - 1) / (b - e b')`` with
+    ``e = x_k - x_dk``, ``b`` of :func:`task_boundary_distance` and ``b' = db/de``
+    (docs/theory.md, "Smooth task boundary"); it equals the per-side factor where
+    ``|e| >= width``.
+    """
+    if task.boundary != "smooth":
+        xb = task_boundary(x, x_d, task)
+        return (xb - x) / (xb - x_d)
+    out = []
+    for k in range(x.shape[0]):
+        e = x[k] - x_d[k]
+        lo = x_d[k] - task.lower[k]
+        up = task.upper[k] - x_d[k]
+        sig = boundary_switch(e, task.width)
+        b = (1 - sig) * lo + sig * up
+        s = ca.fmin(1, ca.fmax(0, (e / task.width + 1) * 0.5))
+        db = 15 * (s * (1 - s)) ** 2 / task.width * (up - lo)  # d sigma/de (U - L)
+        out.append(1 - e * (2 * sig - 1) / (b - e * db))
+    return ca.vertcat(*out)
+
+
 def task_function(x: ca.SX, x_d: ca.SX, task: TaskRegion) -> ca.SX:
-    """Task-oriented region ``f_T(x) = sum_k (x_k - x_dk)^2 / (x_bk - x_dk)^2 - 1``, Eq. (27)."""
+    """Task-oriented region ``f_T(x) = sum_k (x_k - x_dk)^2 / (x_bk - x_dk)^2 - 1``, Eq. (27).
+
+    With ``task.boundary == "smooth"`` the denominators are the blended distances of
+    :func:`task_boundary_distance` (the per-side spec keeps the paper's expression unchanged).
+    """
+    if task.boundary == "smooth":
+        b = task_boundary_distance(x, x_d, task)
+        return ca.sum1((x - x_d) ** 2 / b**2) - 1
     xb = task_boundary(x, x_d, task)
     return ca.sum1((x - x_d) ** 2 / (xb - x_d) ** 2) - 1
 

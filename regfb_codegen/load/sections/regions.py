@@ -374,7 +374,8 @@ def _desired_internal(chk: Checker, state: LoadState, value: Any, p: str) -> Des
 def _task_region(chk: Checker, state: LoadState, value: Any, p: str) -> TaskRegion:
     """The task-oriented region (Eqs. 26-27, 39): a non-degenerate box with gain k_T."""
     c = chk
-    m = c.mapping(value, p, ("lower", "upper", "k_T"), what=" (the task-oriented region)")
+    m = c.mapping(value, p, ("lower", "upper", "k_T"), ("boundary", "width"),
+                  what=" (the task-oriented region)")
     lower = c.vector(m["lower"], f"{p}.lower", "lower", length=state.dim_x, why=state.why_x)
     upper = c.vector(m["upper"], f"{p}.upper", "upper", length=state.dim_x, why=state.why_x)
     for k in range(state.dim_x):
@@ -385,4 +386,16 @@ def _task_region(chk: Checker, state: LoadState, value: Any, p: str) -> TaskRegi
                 f"task region), found {fmt(lower[k])}",
             )
     k_T = c.number(m["k_T"], f"{p}.k_T", "k_T", gt=0)
-    return TaskRegion(lower=lower, upper=upper, k_T=k_T)
+    # boundary selection of (27): the paper's per-side switch, or the smooth blend of
+    # docs/theory.md "Smooth task boundary" (a deviation) over |x_k - x_dk| < width
+    boundary = c.choice(m.get("boundary", "per_side"), f"{p}.boundary", ("per_side", "smooth"))
+    width = 0.0
+    if boundary == "smooth":
+        if "width" not in m:
+            raise c.error(f"{p}.width", "missing key 'width' (boundary: smooth needs the width "
+                          "of the blend around x_d, in the units of x)")
+        width = c.number(m["width"], f"{p}.width", "width", gt=0)
+    elif "width" in m:
+        raise c.error(f"{p}.width", "width applies only to boundary: smooth (found boundary: "
+                      "per_side)")
+    return TaskRegion(lower=lower, upper=upper, k_T=k_T, boundary=boundary, width=width)

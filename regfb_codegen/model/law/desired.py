@@ -17,7 +17,7 @@ from regfb_codegen.core.expr import parse_expression
 from regfb_codegen.model.law.symbols import Symbols
 from regfb_codegen.model.law.task import FeatureBlocks
 from regfb_codegen.spec.types import Feature, Spec
-from regfb_codegen.symbolic.regions import task_boundary, weight
+from regfb_codegen.symbolic.regions import task_speed_ratio, weight
 
 __all__ = ["Desired", "DesiredTerms", "Trajectory", "desired_terms", "trajectory",
            "weight_and_desired"]
@@ -117,9 +117,8 @@ def desired_terms(features: Sequence[Feature], blocks: FeatureBlocks, x: ca.SX,
     blk = blocks.slices
     w_full = blocks.per_axis(w)
     x_d = traj.x_c + w_full * traj.x_v  # Eq. (49)
-    xb = ca.vertcat(*[task_boundary(blocks.x[i], x_d[blk[i]], ft.task)
-                      for i, ft in enumerate(features)])
-    ratio = (xb - x) / (xb - x_d)
+    ratio = ca.vertcat(*[task_speed_ratio(blocks.x[i], x_d[blk[i]], ft.task)
+                         for i, ft in enumerate(features)])
     A = ca.SX.zeros(nx, nx)
     for i in range(len(blk)):
         u = traj.x_v[blk[i]] * ratio[blk[i]]
