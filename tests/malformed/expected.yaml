@@ -213,10 +213,26 @@ sensor_r_cartesian.yaml:
   key: simulation.sensors.r
   line: 153
   message: "a sensor model needs task.r.kind 'image'"
+task_boundary_unknown.yaml:
+  key: regions.desired.task.boundary
+  line: 55
+  message: "expected one of 'per_side', 'smooth', found the string 'smoth' (did you mean 'smooth'?)"
 task_region_degenerate.yaml:
   key: regions.desired.task.lower[0]
   line: 52
   message: expected lower[0] < upper[0] = 0.51
+task_width_missing.yaml:
+  key: regions.desired.task.width
+  line: 51
+  message: "missing key 'width' (boundary: smooth needs the width"
+task_width_per_side.yaml:
+  key: regions.desired.task.width
+  line: 55
+  message: "width applies only to boundary: smooth (found boundary: per_side)"
+task_width_zero.yaml:
+  key: regions.desired.task.width
+  line: 56
+  message: expected a number with width > 0, found 0
 theta0_typo.yaml:
   key: adaptation.theta0
   line: 69
