@@ -51,7 +51,8 @@ class VectorSet:
     inputs: tuple[tuple[str, np.ndarray], ...]
     outputs: tuple[tuple[str, np.ndarray], ...]
     #: 1 for states on a discontinuity of the law (tip exactly on x_d, where the task boundary of
-    #: Eq. 27 switches and the Hessian of P_T jumps): compared in the double build only.
+    #: Eq. 27 switches and the Hessian of P_T jumps; continuous there with
+    #: ``regions.desired.task.boundary: smooth``, docs/theory.md): compared in the double build only.
     exact_only: tuple[int, ...] = ()
 
     @property
