@@ -1,0 +1,160 @@
+# Li & Cheah, regional feedback control, Sec. 5.1 on a realistic plant (README "Realistic plant").
+# The singularity experiment of specs/paper_5_1_singularity.yaml (same arm, start, regions' centres
+# and trajectory) on a plant with joint friction, rotor inertia, torque limits, encoders, one sample
+# of delay and a model 20 % off in mass, simulated in MuJoCo with the generated C at 1 kHz.
+# Every value that differs from paper_5_1_singularity.yaml is marked CHOICE or SCALED with its reason;
+# the numbers quoted are measured (README "Realistic plant"). Why the shipped 5.1 gains stall on this
+# plant: with N = 4 both potentials have a cubic zero at their boundaries (Eqs. (28), (35)): at the
+# edge of the q2 band q_r-dot of the r-feedback falls as (distance)^3 and the x-potential P_E is
+# flat (slope < 1e-4) from |p| = 0.718 m in to ~0.6 m, so the feedback torque (<= 0.01 N m) is far
+# below the 0.3 N m of Coulomb friction and the arm stops at q2 ~ 0.16 rad instead of coasting.
+name: paper_5_1_realistic
+description: >
+  2-link SCARA of Sec. 5.1 with joint friction, armature, torque limits, 2^17-count encoders and one
+  sample of delay, MuJoCo as the plant: leaves the singular configuration on joint-space feedback
+  and tracks the Cartesian circle of Sec. 5.1.
+
+robot:
+  kind: planar
+  gravity: [0.0, 0.0]          # horizontal plane: gravity acts along the joint axes
+  # CHOICE torque limits 20 N m per joint: a small geared servo; the run stays below 4.1 N m.
+  torque_limits: [20.0, 20.0]
+  # CHOICE the model's joints: the nominal friction and armature of the drive's data sheet
+  # (theta_hat(0) = these values, adapted by Eq. (55) like the inertial parameters).
+  # CHOICE coulomb_smoothing v_s = 0.01 rad/s: the model's tanh(q_r-dot / v_s) is within 1 % of
+  # sign(q_r-dot) above 0.027 rad/s, so the compensation matches the plant's exact sign except
+  # at velocity reversals (with 0.05 rad/s it covers only 0.27 of the 0.3 N m at 0.08 rad/s).
+  joints:
+    - {viscous: 0.1, coulomb: 0.3, coulomb_smoothing: 0.01, armature: 0.02}
+    - {viscous: 0.1, coulomb: 0.3, coulomb_smoothing: 0.01, armature: 0.02}
+  # Links as paper_5_1_singularity.yaml (l1 = l2 = 0.3609 m: see the reasons there).
+  links:
+    - {length: 0.3609, mass: 1.6, com: [0.18, 0.0], inertia: 0.020}
+    - {length: 0.3609, mass: 0.8, com: [0.16, 0.0], inertia: 0.010}
+
+task:
+  r: {kind: joint}             # Eq. (6): r = q, J_r = I
+  x: {kind: cartesian}         # Eq. (5): x = p, the tip of link 2
+
+potential:
+  # CHOICE N = 2 (paper: 4; Sec. 3 allows any N >= 2): the potentials then vanish linearly, not
+  # cubically, at their boundaries, so q_r-dot leaving the r-region and the slope of P_E of (35)
+  # are 1e3..1e4 times larger where the arm must hand over from r- to x-feedback; with N = 4 the
+  # feedback torque there is below the Coulomb friction and the arm stalls.
+  order: 2
+
+regions:
+  reaching:                    # regions in r = q, Eqs. (7)-(8), (28)-(29)
+    external:
+      # Eq. (7): h_E1 = b_E1^2 - q2^2 >= 0 around the singular configuration q2 = 0.
+      - kind: joint
+        joint: 2
+        center: 0
+        # CHOICE b_E1 = pi/6 (paper pi/15): the reach at q2 = b_E1 is 0.697 m, so the r-region
+        # overlaps the x-region f_E1 <= 0 for q2 in [0.206, 0.524] rad (pi/15: [0.206, 0.209]) and
+        # the x-feedback already pulls with a usable slope (f_E1 = -0.057) where the r-feedback ends.
+        half_width: pi/6       # b_E1
+        # SCALED k_rE1 = 5 (with N = 2): q_r2-dot = 2 k_r h q2 is 0.07 rad/s at the start,
+        # <= 0.6 rad/s in the band and 0.12 rad/s at q2 = 0.5 rad, well above v_s.
+        k_r: 5
+    internal:
+      # Eq. (8): h_I11 = (q2 - pi)^2 - b_I11^2 <= 0 around q2 = pi.
+      # CHOICE k_rI11 = k_rE1 (not printed).
+      - kind: joint
+        joint: 2
+        center: pi
+        half_width: pi/10      # b_I11
+        k_r: 5
+  desired:                     # regions in x = p, Eqs. (24)-(27), (34)-(39)
+    external:
+      - center: [0.0, 0.0]     # p_E1
+        semi_axes: [0.718, 0.718]   # a_11 = a_12
+        order: 2               # n_E1
+        # CHOICE kappa_E1 = 0.67 (paper 0.65): the reference region kappa a = 0.481 m then holds the
+        # printed circle (|p_d| <= 0.4734 m), as Eq. (47) asks; with 0.65 the N = 2 slope of P_E
+        # pushes the arm inwards where the circle leaves 0.4667 m (3.6 mm error over the last period).
+        kappa: 0.67            # kappa_E1
+        # SCALED k_xE1 = 100 (with N = 2; 5.1: 6000 with N = 4): P_E's height outside is
+        # k/N^2 (kappa^n - 1)^(N^2) = 7.7 J; with alpha_x = 0.1 the descent to the reference region
+        # runs at <= 0.4 rad/s and its slope at the r-band edge moves the arm at ~0.1 rad/s.
+        k_x: 100
+        # CHOICE weight region as paper_5_1_singularity.yaml (c = 0.6 m, kappa_w1 = 0.8, outside
+        # the reference region; see the reasons there).
+        weight: {semi_axes: [0.6, 0.6], kappa: 0.8, beyond_reference_region: true}
+    internal:
+      - center: [0.0, 0.0]     # p_I11
+        semi_axes: [0.112, 0.112]   # b_111 = b_112
+        order: 2               # n_I11
+        kappa: 1.5             # kappa_I11
+        # SCALED k_xI11 = 43 (with N = 2; 5.1: 200000 with N = 4): keeps
+        # P_I11,max = k/N^2 (1/kappa^n - 1)^(N^2) = 1.02 as in 5.1 (1.03), the factor of P_T in (40).
+        k_x: 43
+        # CHOICE k_c11 = 6 as paper_5_1_singularity.yaml.
+        k_c: 6
+        # CHOICE weight region as paper_5_1_singularity.yaml (d = 0.25 m, kappa_w11 = 0.7).
+        weight: {semi_axes: [0.25, 0.25], kappa: 0.7}
+    task:                      # Eq. (27): absolute boundary positions per side
+      lower: [-0.51, -0.51]    # p_b1k where p_1k <= p_d1k
+      upper: [0.51, 0.51]      # p_b1k where p_1k >  p_d1k
+      # SCALED k_T1 = 30 (with alpha_x = 0.1: alpha_x k_T = 3, 5.1: 18): 0.65 mm over the last
+      # period in MuJoCo; k_T1 = 18: 0.99 mm (regfb's plant), peak torque 1.6 N m; k_T1 >= 60 drives the
+      # arm into the stiff side of (27) at entry (x_b - x_d down to 0.06 m) and saturates 20 N m.
+      k_T: 30
+
+trajectory:                    # Eqs. (48)-(49): p_d = p_c + w(p) p_v(t)
+  constant: [-0.35, 0.13]
+  varying: ["0.1*cos(0.4*t - pi/2)", "0.1*sin(0.4*t - pi/2)"]
+  period: 2*pi/0.4
+
+controller:                    # Eqs. (53)-(54)
+  # k_p = 0.1 and alpha_r = 1 as paper_5_1_singularity.yaml.
+  # SCALED alpha_x = 0.1 (paper 1): q_r-dot of (53) is alpha_x J^T of the gradient, so the speed
+  # demanded on entering the task region scales with it; alpha_x = 1 asks for > 10 rad/s there and
+  # saturates both 20 N m motors (the frictionless 5.1 spike, 19.8 N m at 14 s, has the same cause).
+  # SCALED K_s = 3 N m s/rad (5.1: 0.01, paper 0.0005): the plant's viscous 0.1 and Coulomb 0.3 N m
+  # need a velocity loop stiffer than the friction; the 5.1 value is 10x below the viscous term.
+  k_p: 0.1
+  alpha_x: 0.1
+  alpha_r: 1
+  K_s: [3.0, 3.0]
+
+adaptation:                    # Eq. (55)
+  # CHOICE theta_d: the base parameters of the planar chain derived by regfb, with the armature
+  # merged into them and one viscous and one Coulomb column per joint (docs/theory.md "Friction
+  # and armature"); one L_d value for all.
+  # SCALED L_d = 0.01 as paper_5_1_singularity.yaml.
+  L_d: [0.01]
+  theta0: nominal              # theta_hat(0) from the robot section: the model's mass and friction
+
+simulation:
+  # CHOICE true plant: links 20 % heavier than the model (as 5.1); per joint viscous 0.1 N m s/rad,
+  # Coulomb 0.3 N m with the exact sign (no smoothing) and rotor inertia 0.02 kg m^2 (= the model's).
+  plant:
+    links:
+      - {mass: 1.92, com: [0.19, 0.0], inertia: 0.024}
+      - {mass: 0.96, com: [0.17, 0.01], inertia: 0.012}
+    joints:
+      - {viscous: 0.1, coulomb: 0.3, armature: 0.02}
+      - {viscous: 0.1, coulomb: 0.3, armature: 0.02}
+  # CHOICE MuJoCo as the plant (RK4 at regfb's sub-step), an engine regfb did not write.
+  engine: mujoco
+  # CHOICE joint sensing: 2^17 counts/rev encoders, velocity from differences through a 100 Hz
+  # first-order filter, one sample (1 ms) of delay.
+  sensing: {encoder_counts: 131072, velocity_filter_hz: 100, delay_samples: 1}
+  # q(0) puts the tip at (-0.05, 0.72) m with q2 > 0 (elbow left), q2 = 0.02704 rad.
+  q0: [1.6266085, 0.0270418]
+  qd0: [0.0, 0.0]
+  duration: 60
+  checks:                      # regfb simulate exits 1 if a bound is exceeded
+    # measured 0.648 mm (MuJoCo, 60 s): the acceptance target of README, 1 mm.
+    tracking_error_max_last_period: 1.0e-3   # m
+    # measured 0.89 N m (largest change of tau between samples; peak |tau| 4.02 N m).
+    torque_max_jump: 2.0                     # N m
+  rate_hz: 1000
+  mode: sampled
+  backend: c
+  rtol: 1.0e-9
+  atol: 1.0e-11
+
+codegen:
+  prefix: regfb_p51r
