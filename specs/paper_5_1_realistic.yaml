@@ -17,7 +17,7 @@ description: >
 robot:
   kind: planar
   gravity: [0.0, 0.0]          # horizontal plane: gravity acts along the joint axes
-  # CHOICE torque limits 20 N m per joint: a small geared servo; the run stays below 4.1 N m.
+  # CHOICE torque limits 20 N m per joint: a small geared servo; the run stays below 3 N m.
   torque_limits: [20.0, 20.0]
   # CHOICE the model's joints: the nominal friction and armature of the drive's data sheet
   # (theta_hat(0) = these values, adapted by Eq. (55) like the inertial parameters).
@@ -96,8 +96,8 @@ regions:
     task:                      # Eq. (27): absolute boundary positions per side
       lower: [-0.51, -0.51]    # p_b1k where p_1k <= p_d1k
       upper: [0.51, 0.51]      # p_b1k where p_1k >  p_d1k
-      # SCALED k_T1 = 30 (with alpha_x = 0.1: alpha_x k_T = 3, 5.1: 18): 0.65 mm over the last
-      # period in MuJoCo; k_T1 = 18: 0.99 mm (regfb's plant), peak torque 1.6 N m; k_T1 >= 60 drives the
+      # SCALED k_T1 = 30 (with alpha_x = 0.1: alpha_x k_T = 3, 5.1: 18): 0.61 mm over the last
+      # period in MuJoCo; k_T1 = 18: 0.99 mm (regfb's plant, L_d 0.01), peak torque 1.6 N m; k_T1 >= 60 drives the
       # arm into the stiff side of (27) at entry (x_b - x_d down to 0.06 m) and saturates 20 N m.
       k_T: 30
 
@@ -122,8 +122,11 @@ adaptation:                    # Eq. (55)
   # CHOICE theta_d: the base parameters of the planar chain derived by regfb, with the armature
   # merged into them and one viscous and one Coulomb column per joint (docs/theory.md "Friction
   # and armature"); one L_d value for all.
-  # SCALED L_d = 0.01 as paper_5_1_singularity.yaml.
-  L_d: [0.01]
+  # SCALED L_d = 0.01 for the five inertial parameters (as paper_5_1_singularity.yaml) and 10 for
+  # the four friction parameters (viscous1, viscous2, coulomb1, coulomb2; theta_d order of the
+  # generated header): with 0.01 a plant whose friction is 0 or 3x the nominal is not learnt within
+  # a period (43 mm and 87 mm, both saturating 20 N m); with 10: 0.14 mm and 1.23 mm (regfb's plant).
+  L_d: [0.01, 0.01, 0.01, 0.01, 0.01, 10, 10, 10, 10]
   theta0: nominal              # theta_hat(0) from the robot section: the model's mass and friction
 
 simulation:
@@ -146,9 +149,9 @@ simulation:
   qd0: [0.0, 0.0]
   duration: 60
   checks:                      # regfb simulate exits 1 if a bound is exceeded
-    # measured 0.648 mm (MuJoCo, 60 s): the acceptance target of README, 1 mm.
+    # measured 0.608 mm (MuJoCo, 60 s): the acceptance target of README, 1 mm.
     tracking_error_max_last_period: 1.0e-3   # m
-    # measured 0.89 N m (largest change of tau between samples; peak |tau| 4.02 N m).
+    # measured 0.92 N m (largest change of tau between samples; peak |tau| 2.91 N m).
     torque_max_jump: 2.0                     # N m
   rate_hz: 1000
   mode: sampled
