@@ -97,8 +97,8 @@ regions:
       lower: [-0.51, -0.51]    # p_b1k where p_1k <= p_d1k
       upper: [0.51, 0.51]      # p_b1k where p_1k >  p_d1k
       # SCALED k_T1 = 30 (with alpha_x = 0.1: alpha_x k_T = 3, 5.1: 18): 0.61 mm over the last
-      # period in MuJoCo; k_T1 = 18: 0.99 mm (regfb's plant, L_d 0.01), peak torque 1.6 N m; k_T1 >= 60 drives the
-      # arm into the stiff side of (27) at entry (x_b - x_d down to 0.06 m) and saturates 20 N m.
+      # period in MuJoCo; k_T1 = 18: 0.99 mm (regfb's plant, L_d 0.01), peak torque 1.6 N m; k_T1 = 60:
+      # 0.43 mm, but entering the stiff side of (27) (x_b - x_d down to 0.06 m) peaks at 16.4 N m.
       k_T: 30
 
 trajectory:                    # Eqs. (48)-(49): p_d = p_c + w(p) p_v(t)
@@ -109,8 +109,8 @@ trajectory:                    # Eqs. (48)-(49): p_d = p_c + w(p) p_v(t)
 controller:                    # Eqs. (53)-(54)
   # k_p = 0.1 and alpha_r = 1 as paper_5_1_singularity.yaml.
   # SCALED alpha_x = 0.1 (paper 1): q_r-dot of (53) is alpha_x J^T of the gradient, so the speed
-  # demanded on entering the task region scales with it; alpha_x = 1 asks for > 10 rad/s there and
-  # saturates both 20 N m motors (the frictionless 5.1 spike, 19.8 N m at 14 s, has the same cause).
+  # demanded on entering the task region scales with it; alpha_x = 1 (with k_T1 = 18) saturates the
+  # 20 N m motors in 58,212 samples (the frictionless 5.1 spike, 19.8 N m at 14 s, has this cause).
   # SCALED K_s = 3 N m s/rad (5.1: 0.01, paper 0.0005): the plant's viscous 0.1 and Coulomb 0.3 N m
   # need a velocity loop stiffer than the friction; the 5.1 value is 10x below the viscous term.
   k_p: 0.1
