@@ -40,7 +40,10 @@ potential:
   # CHOICE N = 2 (paper: 4; Sec. 3 allows any N >= 2): the potentials then vanish linearly, not
   # cubically, at their boundaries, so q_r-dot leaving the r-region and the slope of P_E of (35)
   # are 1e3..1e4 times larger where the arm must hand over from r- to x-feedback; with N = 4 the
-  # feedback torque there is below the Coulomb friction and the arm stalls.
+  # feedback torque there is below the Coulomb friction and the arm stalls. The cost: with N = 2 the
+  # potentials are only C^1, so the Hessian in q_r-ddot (Eqs. 54-55) and hence tau jump at region
+  # boundaries (0.077 N m across q2 = pi/6 at q-dot = (0.1, 0.2) rad/s; N = 4: 1e-14), and the float
+  # build's golden-vector check (make test-float) fails on boundary states (3.0e-2 > 2e-3, README).
   order: 2
 
 regions:
