@@ -8,6 +8,9 @@
 # edge of the q2 band q_r-dot of the r-feedback falls as (distance)^3 and the x-potential P_E is
 # flat (slope < 1e-4) from |p| = 0.718 m in to ~0.6 m, so the feedback torque (<= 0.01 N m) is far
 # below the 0.3 N m of Coulomb friction and the arm stops at q2 ~ 0.16 rad instead of coasting.
+# Here the r-band is widened (b_E1) so that the hand-over happens where both potentials still
+# pull, the x-potential is made steep enough there (k_xE1), and the velocity loop (K_s) and the
+# friction adaptation (L_d) are made stronger than the friction.
 name: paper_5_1_realistic
 description: >
   2-link SCARA of Sec. 5.1 with joint friction, armature, torque limits, 2^17-count encoders and one
@@ -17,7 +20,7 @@ description: >
 robot:
   kind: planar
   gravity: [0.0, 0.0]          # horizontal plane: gravity acts along the joint axes
-  # CHOICE torque limits 20 N m per joint: a small geared servo; the run stays below 3 N m.
+  # CHOICE torque limits 20 N m per joint: a small geared servo; the run stays below 1.3 N m.
   torque_limits: [20.0, 20.0]
   # CHOICE the model's joints: the nominal friction and armature of the drive's data sheet
   # (theta_hat(0) = these values, adapted by Eq. (55) like the inertial parameters).
@@ -37,14 +40,10 @@ task:
   x: {kind: cartesian}         # Eq. (5): x = p, the tip of link 2
 
 potential:
-  # CHOICE N = 2 (paper: 4; Sec. 3 allows any N >= 2): the potentials then vanish linearly, not
-  # cubically, at their boundaries, so q_r-dot leaving the r-region and the slope of P_E of (35)
-  # are 1e3..1e4 times larger where the arm must hand over from r- to x-feedback; with N = 4 the
-  # feedback torque there is below the Coulomb friction and the arm stalls. The cost: with N = 2 the
-  # potentials are only C^1, so the Hessian in q_r-ddot (Eqs. 54-55) and hence tau jump at region
-  # boundaries (0.077 N m across q2 = pi/6 at q-dot = (0.1, 0.2) rad/s; N = 4: 1e-14), and the float
-  # build's golden-vector check (make test-float) fails on boundary states (3.0e-2 > 2e-3, README).
-  order: 2
+  # N = 4 as printed. (N = 2 also converges, 0.61 mm, but its potentials are only C^1: the Hessian
+  # in q_r-ddot (Eqs. 54-55), hence tau, jumps at every region boundary, 0.077 N m across the r-band
+  # edge, and the float build's golden-vector check fails on boundary states: 3.0e-2 > 2e-3.)
+  order: 4
 
 regions:
   reaching:                    # regions in r = q, Eqs. (7)-(8), (28)-(29)
@@ -53,34 +52,36 @@ regions:
       - kind: joint
         joint: 2
         center: 0
-        # CHOICE b_E1 = pi/6 (paper pi/15): the reach at q2 = b_E1 is 0.697 m, so the r-region
-        # overlaps the x-region f_E1 <= 0 for q2 in [0.206, 0.524] rad (pi/15: [0.206, 0.209]) and
-        # the x-feedback already pulls with a usable slope (f_E1 = -0.057) where the r-feedback ends.
-        half_width: pi/6       # b_E1
-        # SCALED k_rE1 = 5 (with N = 2): q_r2-dot = 2 k_r h q2 is 0.07 rad/s at the start,
-        # <= 0.6 rad/s in the band and 0.12 rad/s at q2 = 0.5 rad, well above v_s.
-        k_r: 5
+        # CHOICE b_E1 = pi/4 (paper pi/15): the reach at q2 = b_E1 is 0.667 m, so the r-region
+        # overlaps the x-region f_E1 <= 0 for q2 in [0.206, 0.785] rad (pi/15: [0.206, 0.209]); with
+        # N = 4 both potentials vanish cubically at their boundaries, so the hand-over must happen
+        # where both still pull: at q2 = 0.7 rad f_E1 = -0.107 (pi/15: -0.0005 at the r-edge).
+        half_width: pi/4       # b_E1
+        # SCALED k_rE1 = 5.5 (5.1: 20000): q_r2-dot = 2 k_r h^3 q2 is 0.07 rad/s at the start and
+        # <= 0.45 rad/s in the band, above the Coulomb smoothing v_s, so friction is compensated.
+        k_r: 5.5
     internal:
       # Eq. (8): h_I11 = (q2 - pi)^2 - b_I11^2 <= 0 around q2 = pi.
-      # CHOICE k_rI11 = k_rE1 (not printed).
+      # CHOICE k_rI11 = 20000 as paper_5_1_singularity.yaml (the run never comes near q2 = pi; with
+      # k_rI11 = k_rE1 = 5.5 the lint finds a flat spurious minimum inside that band).
       - kind: joint
         joint: 2
         center: pi
         half_width: pi/10      # b_I11
-        k_r: 5
+        k_r: 20000
   desired:                     # regions in x = p, Eqs. (24)-(27), (34)-(39)
     external:
       - center: [0.0, 0.0]     # p_E1
         semi_axes: [0.718, 0.718]   # a_11 = a_12
         order: 2               # n_E1
         # CHOICE kappa_E1 = 0.67 (paper 0.65): the reference region kappa a = 0.481 m then holds the
-        # printed circle (|p_d| <= 0.4734 m), as Eq. (47) asks; with 0.65 the N = 2 slope of P_E
-        # pushes the arm inwards where the circle leaves 0.4667 m (3.6 mm error over the last period).
+        # printed circle (|p_d| <= 0.4734 m), as Eq. (47) asks; with 0.65 the stiffer P_E pushes the
+        # arm inwards where the circle leaves 0.4667 m (N = 2: 3.6 mm over the last period).
         kappa: 0.67            # kappa_E1
-        # SCALED k_xE1 = 100 (with N = 2; 5.1: 6000 with N = 4): P_E's height outside is
-        # k/N^2 (kappa^n - 1)^(N^2) = 7.7 J; with alpha_x = 0.1 the descent to the reference region
-        # runs at <= 0.4 rad/s and its slope at the r-band edge moves the arm at ~0.1 rad/s.
-        k_x: 100
+        # SCALED k_xE1 = 1e6 (5.1: 6000): P_E's slope (u^4 - c^4)^3 u^3 k_xE1 is ~1e-6 k_xE1 where the
+        # r-band ends (q2 = 0.7..0.785 rad); 1e6 makes it ~1 there (height k/16 c^16 = 4.5 J);
+        # measured: k_xE1 = 1e5 saturates at 33 s, 3e5 converges (0.65 mm), 1e6 the most margin.
+        k_x: 1000000
         # CHOICE weight region as paper_5_1_singularity.yaml (c = 0.6 m, kappa_w1 = 0.8, outside
         # the reference region; see the reasons there).
         weight: {semi_axes: [0.6, 0.6], kappa: 0.8, beyond_reference_region: true}
@@ -89,9 +90,7 @@ regions:
         semi_axes: [0.112, 0.112]   # b_111 = b_112
         order: 2               # n_I11
         kappa: 1.5             # kappa_I11
-        # SCALED k_xI11 = 43 (with N = 2; 5.1: 200000 with N = 4): keeps
-        # P_I11,max = k/N^2 (1/kappa^n - 1)^(N^2) = 1.02 as in 5.1 (1.03), the factor of P_T in (40).
-        k_x: 43
+        k_x: 200000            # k_xI11, as paper_5_1_singularity.yaml
         # CHOICE k_c11 = 6 as paper_5_1_singularity.yaml.
         k_c: 6
         # CHOICE weight region as paper_5_1_singularity.yaml (d = 0.25 m, kappa_w11 = 0.7).
@@ -99,9 +98,9 @@ regions:
     task:                      # Eq. (27): absolute boundary positions per side
       lower: [-0.51, -0.51]    # p_b1k where p_1k <= p_d1k
       upper: [0.51, 0.51]      # p_b1k where p_1k >  p_d1k
-      # SCALED k_T1 = 30 (with alpha_x = 0.1: alpha_x k_T = 3, 5.1: 18): 0.61 mm over the last
-      # period in MuJoCo; k_T1 = 18: 0.99 mm (regfb's plant, L_d 0.01), peak torque 1.6 N m; k_T1 = 60:
-      # 0.43 mm, but entering the stiff side of (27) (x_b - x_d down to 0.06 m) peaks at 16.4 N m.
+      # SCALED k_T1 = 30 (with alpha_x = 0.1: alpha_x k_T = 3, 5.1: 18): 0.625 mm over the last
+      # period in MuJoCo, peak torque 1.28 N m; k_T1 = 60: 0.40 mm, peak 3.9 N m (entering the stiff
+      # side of (27), x_b - x_d down to 0.06 m, is what costs torque).
       k_T: 30
 
 trajectory:                    # Eqs. (48)-(49): p_d = p_c + w(p) p_v(t)
@@ -113,7 +112,8 @@ controller:                    # Eqs. (53)-(54)
   # k_p = 0.1 and alpha_r = 1 as paper_5_1_singularity.yaml.
   # SCALED alpha_x = 0.1 (paper 1): q_r-dot of (53) is alpha_x J^T of the gradient, so the speed
   # demanded on entering the task region scales with it; alpha_x = 1 (with k_T1 = 18) saturates the
-  # 20 N m motors in 58,212 samples (the frictionless 5.1 spike, 19.8 N m at 14 s, has this cause).
+  # 20 N m motors (8,581 samples) and does not converge (the frictionless 5.1 spike, 19.8 N m at
+  # 14 s, has this cause).
   # SCALED K_s = 3 N m s/rad (5.1: 0.01, paper 0.0005): the plant's viscous 0.1 and Coulomb 0.3 N m
   # need a velocity loop stiffer than the friction; the 5.1 value is 10x below the viscous term.
   k_p: 0.1
@@ -152,10 +152,10 @@ simulation:
   qd0: [0.0, 0.0]
   duration: 60
   checks:                      # regfb simulate exits 1 if a bound is exceeded
-    # measured 0.608 mm (MuJoCo, 60 s): the acceptance target of README, 1 mm.
+    # measured 0.625 mm (MuJoCo, 60 s): the acceptance target of README, 1 mm.
     tracking_error_max_last_period: 1.0e-3   # m
-    # measured 0.92 N m (largest change of tau between samples; peak |tau| 2.91 N m).
-    torque_max_jump: 2.0                     # N m
+    # measured 0.31 N m (largest change of tau between samples; peak |tau| 1.28 N m).
+    torque_max_jump: 1.0                     # N m
   rate_hz: 1000
   mode: sampled
   backend: c

@@ -3,11 +3,11 @@
 The plant: Coulomb 0.3 N m (exact sign) and viscous 0.1 N m s/rad per joint, 0.02 kg m^2 rotor
 inertia, 20 N m torque limits, 2^17-count encoders with the velocity from filtered differences,
 one sample of delay, links 20 % heavier than the model; MuJoCo as the plant, the generated C at
-1 kHz. Ten seconds of the run are checked here (the 60 s numbers are in the README): the arm
+1 kHz. Fourteen seconds of the run are checked here (the 60 s numbers are in the README): the arm
 leaves the singular band on joint-space feedback, is on the circle within a millimetre, the
 torque stays far inside its limits without a spike, and V of (58) does not rise. The shipped
-Sec. 5.1 law (N = 4, specs/paper_5_1_singularity.yaml) on the same plant is the contrast: it
-stalls in the band, because both potentials of order 4 are flat where r- hands over to
+Sec. 5.1 law (specs/paper_5_1_singularity.yaml) on the same plant is the contrast: it stalls
+in the band, because both potentials (N = 4) are flat where its narrow band hands r- over to
 x-feedback and the feedback torque is below the friction.
 """
 
@@ -29,8 +29,8 @@ pytest.importorskip("mujoco")
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "specs" / "paper_5_1_realistic.yaml"
 PAPER = ROOT / "specs" / "paper_5_1_singularity.yaml"
-DURATION = 10.0
-B_E1 = np.pi / 6        # the realistic spec's q2 band
+DURATION = 14.0
+B_E1 = np.pi / 4        # the realistic spec's q2 band
 COULOMB = 0.3           # N m, the plant's Coulomb friction per joint
 
 
@@ -51,13 +51,13 @@ def test_runs_in_mujoco_with_the_realistic_plant() -> None:
 def test_leaves_the_band_and_tracks() -> None:
     _, r = _run()
     D = r.diagnostics
-    # leaves the r-region (q2 past b_E1) within 3 s (measured 1.73 s) and never returns
-    assert r.metrics["time_left_r_region"] < 3.0
+    # leaves the r-region (q2 past b_E1) within 7 s (measured 5.08 s) and never returns
+    assert r.metrics["time_left_r_region"] < 7.0
     assert r.metrics["time_r_region_final_exit"] == r.metrics["time_left_r_region"]
-    assert r.q[np.searchsorted(r.t, 3.0), 1] > B_E1
+    assert r.q[np.searchsorted(r.t, 7.0), 1] > B_E1
     e = np.linalg.norm(D["x"] - D["x_d"], axis=1)
     on_circle = r.t >= DURATION - 2.0
-    # on the circle (w = 1) within 1 mm over the last 2 s (measured 0.60 mm)
+    # on the circle (w = 1) within 1 mm over the last 2 s (measured 0.67 mm)
     assert np.all(D["w"][on_circle] == 1.0)
     assert e[on_circle].max() < 1e-3
 
@@ -67,14 +67,14 @@ def test_torque_a_motor_can_deliver() -> None:
     limits = np.asarray(model.spec.robot.torque_limits)
     tau = np.abs(r.tau)
     assert r.metrics["torque_saturated_samples"] == 0
-    # peak well inside the limit (measured 2.91 N m) and no step above 2 N m (measured 0.92)
+    # peak well inside the limit (measured 1.28 N m) and no step above 1 N m (measured 0.22)
     assert tau.max() < 0.5 * limits.min()
-    assert r.metrics["torque_max_jump"] < 2.0
+    assert r.metrics["torque_max_jump"] < 1.0
     # tracking torque (measured 0.39 N m): above the friction it overcomes, and the transient's
-    # peak within 50x it (measured 7.4x)
+    # peak within 10x it (measured 3.3x)
     tracking = tau[r.t >= DURATION - 2.0].max()
     assert tracking > COULOMB
-    assert tau.max() < 50 * tracking
+    assert tau.max() < 10 * tracking
 
 
 def test_lyapunov_does_not_rise() -> None:
@@ -82,11 +82,11 @@ def test_lyapunov_does_not_rise() -> None:
     # relative rise of V between samples (measured 6.8e-6: quantisation, delay and the exact
     # Coulomb sign are outside the proof of (59), docs/theory.md "Friction and armature")
     assert r.metrics["lyapunov_max_increase"] < 5e-5
-    assert r.metrics["V_end"] < 0.5 * r.metrics["V_start"]   # measured 0.155 of 0.357
+    assert r.metrics["V_end"] < 0.6 * r.metrics["V_start"]   # measured 0.160 of 0.304
 
 
 def test_the_paper_5_1_law_stalls_on_this_plant(tmp_path: Path) -> None:
-    """The shipped 5.1 law (N = 4, b_E1 = pi/15) with this plant, sensing and model friction."""
+    """The shipped 5.1 law (b_E1 = pi/15, 5.1 gains) with this plant, sensing and model friction."""
     real = yaml.safe_load(SPEC.read_text())
     d = yaml.safe_load(PAPER.read_text())
     d["name"] = "paper_5_1_on_realistic_plant"
