@@ -55,7 +55,8 @@ def test_writer_names_are_unique_and_found():
 
 @pytest.mark.parametrize("folder", FOLDERS)
 def test_every_committed_file_has_exactly_one_writer(folder):
-    assert len(FOLDERS) == 5, FOLDERS  # the committed specs: none silently skipped
+    # one committed folder per committed spec: none silently skipped
+    assert FOLDERS == sorted(p.stem for p in (ROOT / "specs").glob("*.yaml")), FOLDERS
     model = build(load_spec(ROOT / "specs" / f"{folder}.yaml"))
     ctx = RenderContext(model)
     by_path = _produced(ctx)
