@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["torque_limits", "saturate"]
+__all__ = ["torque_limits", "saturate", "saturated_samples"]
 
 
 def torque_limits(model: Any) -> np.ndarray | None:
@@ -35,3 +35,13 @@ def torque_limits(model: Any) -> np.ndarray | None:
 def saturate(tau: np.ndarray, limits: np.ndarray | None) -> np.ndarray:
     """``tau`` clamped to ``[-limits, limits]`` (``tau`` itself without limits)."""
     return tau if limits is None else np.clip(tau, -limits, limits)
+
+
+def saturated_samples(model: Any, tau: np.ndarray) -> dict[str, int]:
+    """``{"torque_saturated_samples": count}``, the samples of ``tau`` (time-major) at which some
+    joint is at its ``robot.torque_limits``; ``{}`` without limits (the metric is then absent)."""
+    limits = torque_limits(model)
+    if limits is None:
+        return {}
+    return {"torque_saturated_samples": int(np.count_nonzero(
+        np.any(np.abs(tau) >= limits, axis=1))) if tau.size else 0}

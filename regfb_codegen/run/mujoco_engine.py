@@ -35,10 +35,10 @@ from typing import Any
 import numpy as np
 
 from regfb_codegen.emit.mjcf import DEFAULT_SUBSTEPS, INTEGRATORS, spec_to_mjcf
-from regfb_codegen.run.actuators import torque_limits
+from regfb_codegen.run.actuators import saturated_samples, torque_limits
 from regfb_codegen.run.backends import load_backend
 from regfb_codegen.run.diagnostics import sampled_diagnostics
-from regfb_codegen.run.results import SimulationResult, compute_metrics, divergence
+from regfb_codegen.run.results import SimulationResult, run_metrics
 from regfb_codegen.run.sensing import JointEncoders, joint_encoders
 from regfb_codegen.run.sensors import SensorModel, sensor_model
 
@@ -154,23 +154,15 @@ def simulate_mujoco(model: Any, *, duration: float | None = None, substeps: int 
     diag = sampled_diagnostics(model, tt, Q, QD, TH, meas, sensor)
     if meas is not None and "q_meas" in meas:  # simulation.sensing: the joint readings
         diag.update(q_meas=meas["q_meas"], qd_meas=meas["qd_meas"])
-    with np.errstate(all="ignore"):  # a diverging run overflows on the way
-        metrics = compute_metrics(tt, TAU, diag, period=float(spec.features[0].trajectory.period))
-    found = divergence(tt, {"q": Q, "qd": QD, "theta_hat": TH, "tau": TAU, "theta_hat_dot": THD,
-                            "x": diag.get("x", np.zeros((tt.size, 0)))})
-    if found is not None and ok:
-        ok, msg = False, found
+    metrics, outcome = run_metrics(
+        tt, {"q": Q, "qd": QD, "theta_hat": TH, "tau": TAU, "theta_hat_dot": THD}, diag, ok, msg,
+        period=float(spec.features[0].trajectory.period))
     metrics.update(engine=ENGINE, backend=str(getattr(ctrl, "kind", type(ctrl).__name__)),
                    mode="sampled", steps=int(calls), duration=float(tt[-1]) if tt.size else 0.0,
-                   duration_requested=duration, rate_hz=rate, wall_time_s=wall,
-                   success=bool(ok), message=msg,
-                   diverged=bool(found is not None or (not ok and "non-finite" in msg)),
+                   duration_requested=duration, rate_hz=rate, wall_time_s=wall, **outcome,
                    substeps=int(substeps), integrator=integrator, timestep=h,
                    mujoco_version=str(mujoco.__version__))
-    limits = torque_limits(model)
-    if limits is not None:  # as regfb's simulate: samples with a joint at its limit
-        metrics.update(torque_saturated_samples=int(np.count_nonzero(
-            np.any(np.abs(TAU) >= limits, axis=1))) if TAU.size else 0)
+    metrics.update(saturated_samples(model, TAU))  # as regfb's simulate
     return SimulationResult(t=tt, q=Q, qd=QD, theta_hat=TH, tau=TAU, theta_hat_dot=THD,
                             diagnostics=diag, metrics=metrics, backend=metrics["backend"],
                             mode="sampled", spec_name=str(spec.name))

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SimulationResult", "compute_metrics", "divergence", "jsonable"]
+__all__ = ["SimulationResult", "compute_metrics", "divergence", "jsonable", "run_metrics"]
 
 #: Arrays of the state part of a result, in the order they are written to CSV.
 _STATE_FIELDS: tuple[str, ...] = ("q", "qd", "theta_hat", "tau", "theta_hat_dot")
@@ -428,3 +428,35 @@ def divergence(t: np.ndarray, series: Mapping[str, Any]) -> str | None:
     if first is None:
         return None
     return f"non-finite {first[1]} at t = {t[first[0]]:.6g} s"
+
+
+def run_metrics(t: np.ndarray, series: dict[str, np.ndarray], diagnostics: dict[str, np.ndarray],
+                ok: bool, msg: str, *, period: float) -> tuple[dict[str, Any], dict[str, Any]]:
+    """:func:`compute_metrics` of a run and its outcome, for every engine.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        The sample times.
+    series : dict of numpy.ndarray
+        ``q``, ``qd``, ``theta_hat``, ``tau``, ``theta_hat_dot`` at the samples.
+    diagnostics : dict of numpy.ndarray
+        The run's diagnostics (``x`` among them).
+    ok, msg : bool, str
+        Whether the loop itself completed, and its message.
+    period : float
+        The trajectory period (the last period's metrics).
+
+    Returns
+    -------
+    tuple of dict
+        The metrics, and the outcome: ``success``, ``message`` (the first non-finite sample when
+        the loop itself did not fail) and ``diverged``.
+    """
+    with np.errstate(all="ignore"):  # a diverging run overflows on the way
+        metrics = compute_metrics(t, series["tau"], diagnostics, period=period)
+    found = divergence(t, {**series, "x": diagnostics.get("x", np.zeros((t.size, 0)))})
+    if found is not None and ok:
+        ok, msg = False, found
+    return metrics, {"success": bool(ok), "message": msg,
+                     "diverged": bool(found is not None or (not ok and "non-finite" in msg))}

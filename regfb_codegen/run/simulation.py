@@ -82,9 +82,15 @@ import numpy as np
 
 from regfb_codegen.core.numeric import FastFunction
 from regfb_codegen.errors import ToolError
-from regfb_codegen.run.actuators import saturate, torque_limits
+from regfb_codegen.run.actuators import saturate, saturated_samples, torque_limits
 from regfb_codegen.run.diagnostics import sampled_diagnostics
-from regfb_codegen.run.results import SimulationResult, compute_metrics, divergence, jsonable
+from regfb_codegen.run.results import (
+    SimulationResult,
+    compute_metrics,
+    divergence,
+    jsonable,
+    run_metrics,
+)
 from regfb_codegen.run.sensing import joint_encoders
 
 __all__ = [
@@ -328,8 +334,9 @@ def simulate(model: Any, *, backend: Any = None, mode: str | None = None,
     diag = sampled_diagnostics(model, tt, q, qd, th, meas, sensor)
     if meas is not None and "q_meas" in meas:  # simulation.sensing: the joint readings
         diag.update(q_meas=meas["q_meas"], qd_meas=meas["qd_meas"])
-    metrics, outcome = _run_metrics(model, tt, {"q": q, "qd": qd, "theta_hat": th, "tau": tau,
-                                                "theta_hat_dot": thd}, diag, ok, msg)
+    metrics, outcome = run_metrics(
+        tt, {"q": q, "qd": qd, "theta_hat": th, "tau": tau, "theta_hat_dot": thd}, diag, ok, msg,
+        period=float(model.spec.features[0].trajectory.period))
     metrics.update(backend=kind, mode=mode, steps=int(steps), duration=float(tt[-1] if tt.size
                                                                                else 0.0),
                    duration_requested=duration, rate_hz=rate, wall_time_s=wall, **outcome)
@@ -388,31 +395,13 @@ def _sensor_for(model: Any, mode: str) -> Any:
     return sensor
 
 
-def _run_metrics(model: Any, tt: np.ndarray, series: dict[str, np.ndarray],
-                 diag: dict[str, np.ndarray], ok: bool,
-                 msg: str) -> tuple[dict[str, Any], dict[str, Any]]:
-    """:func:`compute_metrics` of a run, and its outcome: ``success``, ``message`` (the first
-    non-finite sample when the loop itself did not fail) and ``diverged``."""
-    period = float(model.spec.features[0].trajectory.period)
-    with np.errstate(all="ignore"):  # a diverging run overflows on the way
-        metrics = compute_metrics(tt, series["tau"], diag, period=period)
-    found = divergence(tt, {**series, "x": diag.get("x", np.zeros((tt.size, 0)))})
-    if found is not None and ok:
-        ok, msg = False, found
-    return metrics, {"success": bool(ok), "message": msg,
-                     "diverged": bool(found is not None or (not ok and "non-finite" in msg))}
-
-
 def _settings_metrics(model: Any, tau: np.ndarray, mode: str, *, method: str, rtol: float,
                       atol: float, substeps: int) -> dict[str, Any]:
     """The integrator's settings of the mode and, with ``robot.torque_limits``, the number of
     samples with a joint at its limit."""
     out: dict[str, Any] = ({"method": method, "rtol": rtol, "atol": atol}
                            if mode == "continuous" else {"substeps": int(substeps)})
-    limits = torque_limits(model)
-    if limits is not None:  # robot.torque_limits: samples with a joint at its limit
-        out["torque_saturated_samples"] = int(np.count_nonzero(
-            np.any(np.abs(tau) >= limits, axis=1))) if tau.size else 0
+    out.update(saturated_samples(model, tau))
     return out
 
 
