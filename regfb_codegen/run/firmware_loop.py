@@ -39,6 +39,7 @@ import subprocess
 import tempfile
 import time
 import zlib
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -58,6 +59,8 @@ __all__ = [
     "compare_with_host",
     "COMPARED",
     "source_listing",
+    "Frame",
+    "frame_time",
 ]
 
 #: Protocol version (byte 2 of every frame).
@@ -211,6 +214,22 @@ def _make(folder: Path, files: dict[str, bytes]) -> None:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+@dataclass(frozen=True)
+class Frame:
+    """One control period as the target saw it: the sample frame's reals as received (rounded
+    to the build's precision, as float64) and the target's reply."""
+
+    k: int
+    q: np.ndarray
+    qd: np.ndarray
+    x_meas: np.ndarray | None
+    visible: np.ndarray | None
+    r_meas: np.ndarray | None
+    tau: np.ndarray
+    theta_hat_dot: np.ndarray
+    theta_hat_next: np.ndarray
+
+
 class TargetController:
     """The firmware on QEMU as a controller backend (``controller``, ``controller_measured``).
 
@@ -235,6 +254,10 @@ class TargetController:
         Instructions per SysTick tick measured by the calibration loop.
     theta_hat : list of numpy.ndarray
         The target's theta_hat after each step.
+    frames : list of Frame
+        Every control period of :meth:`controller` and :meth:`controller_measured`: what the
+        target received and returned (:func:`replay_on_host` evaluates the host's controller
+        on them).
     """
 
     def __init__(self, model: Any, precision: str = "double", timeout: float = 20.0,
@@ -257,6 +280,7 @@ class TargetController:
         self.ticks: list[int] = []
         self.theta_hat: list[np.ndarray] = []
         self.theta_hat_mismatch = 0.0
+        self.frames: list[Frame] = []
         self._seq = 0
         self._dir = tempfile.mkdtemp(prefix="regfb-fil-")
         self._log = open(os.path.join(self._dir, "qemu.log"), "w+b")  # noqa: SIM115
@@ -400,6 +424,7 @@ class TargetController:
         if abs(float(t) - k * self.period) > 1e-9 * max(1.0, abs(float(t))):
             self._fail(f"the host loop's sample at t = {float(t):.9g} s is not frame {k}")
         if meas is None:
+            x, vis, r = None, None, None
             status, ticks, tau, thd, th_next = self.step_frame(q, qd)
         else:
             x, vis, r = meas
@@ -412,8 +437,16 @@ class TargetController:
         self.theta_hat_mismatch = max(self.theta_hat_mismatch,
                                       float(np.max(np.abs(host_next - th_next))) / scale)
         self.ticks.append(ticks)
+        self.frames.append(Frame(k, self._real(q), self._real(qd), None if x is None else
+                                 self._real(x), None if vis is None else
+                                 np.asarray(vis, dtype=float).ravel().copy(),
+                                 None if r is None else self._real(r), tau, thd, th_next))
         self.theta_hat.append(th_next)
         return tau, thd
+
+    def _real(self, v: Any) -> np.ndarray:
+        """``v`` as the target received it (rounded to its reals), as float64."""
+        return np.asarray(v, dtype=float).ravel().astype(self._dtype).astype(float)
 
     def controller(self, q: Any, qd: Any, t: float, theta_hat: Any
                    ) -> tuple[np.ndarray, np.ndarray]:
@@ -491,6 +524,14 @@ def simulate_on_target(model: Any, precision: str = "double", *, duration: float
                            target_insns_per_tick=target.insns_per_tick,
                            theta_hat_host_vs_target=target.theta_hat_mismatch)
     return res
+
+
+def frame_time(k: int, period: float, precision: str) -> float:
+    """The time ``step`` computes for its ``k``-th call in the first trajectory period,
+    ``(real)k * T`` in the build's reals (exact in double; one float product in float)."""
+    if precision == "float":
+        return float(np.float32(k) * np.float32(period))
+    return float(k) * float(period)
 
 
 #: The series :func:`compare_with_host` compares.
