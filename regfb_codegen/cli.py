@@ -509,8 +509,10 @@ def _cmd_measure_target(args: argparse.Namespace) -> int:
                   f"(tau error {g['tau_error']:.2g}); closed loop {c['duration']:g} s "
                   f"{c['mean']:,.0f} / {c['worst']:,} ({100 * c['share_of_period']:.1f} % of "
                   f"the period, estimate); vs host {c['target_vs_host']:.3g}")
-            bound = target_cost.DOUBLE_BOUND if prec == "double" else target_cost.FLOAT_BOUND
-            if g["refused"] or not c["success"] or not c["target_vs_host"] <= bound:
+            if g["refused"] or not c["success"] or not c["bound"]["ok"]:
+                if c["bound"]["problem"]:
+                    print(f"{m.name} {prec}: bound not met: {c['bound']['problem']}",
+                          file=sys.stderr)
                 status = EXIT_CHECK
         print(f"{out / 'manifest.json'}: cortex_m4_instructions recorded")
     return status

@@ -4,12 +4,14 @@ host's plant; its frame checks, its refusals and the host's time-outs.
 
 The reference of the closed-loop tests is the host's double loop in C (``simulate(backend="c",
 mode="sampled")``, glibc's libm, x86-64): the target's double build (newlib's libm, soft-float
-double on the Cortex-M4) must agree to 1e-9 relative. Like tests/test_cortex_m4.py these need
+double on the Cortex-M4) must agree to 1e-9 relative; the float build must meet the bounds of
+:func:`regfb_codegen.run.float_bound.closed_loop_check` (README, "Float bound"). Like tests/test_cortex_m4.py these need
 the cross tools and QEMU (CI installs them) and fail without them.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import struct
 import zlib
 
@@ -19,6 +21,7 @@ import pytest
 import regfb_codegen as rc
 from regfb_codegen.load import load_spec
 from regfb_codegen.run import firmware_loop as fil
+from regfb_codegen.run.float_bound import TRAJECTORY_BOUND, closed_loop_check, replay_on_host
 from regfb_codegen.run.simulation import simulate
 
 SPEC = "specs/paper_5_1_singularity.yaml"
@@ -43,19 +46,56 @@ def test_crc_is_the_standard_crc32():
         fil.decode_header(frame[:2] + b"\x09" + frame[3:10])
 
 
-@pytest.mark.parametrize("precision, bound", [("double", 1e-9), ("float", 1e-4)])
-def test_target_loop_matches_the_host_loop(model, precision, bound):
-    res = fil.simulate_on_target(model, precision, duration=DURATION)
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_target_loop_matches_the_host_loop(model, precision):
+    frames: list = []
+    res = fil.simulate_on_target(model, precision, duration=DURATION, frames=frames)
     host = simulate(model, backend="c", mode="sampled", duration=DURATION)
     cmp = fil.compare_with_host(res, host)
-    assert res.metrics["success"] and cmp["samples"] == host.t.size
-    assert cmp["worst"] <= bound, cmp
+    assert res.metrics["success"] and cmp["samples"] == host.t.size == len(frames)
     # icount shift=0: 1 ns of virtual time per instruction; SysTick at 25 MHz: 40 per tick
     assert res.metrics["target_insns_per_tick"] == pytest.approx(1e9 / 25e6, rel=1e-3)
     cost = res.metrics["target_instructions_per_step"]
     assert 0 < cost["mean"] <= cost["worst"]
     if precision == "double":  # same Euler update of theta_hat on both sides, bit for bit
+        assert cmp["worst"] <= 1e-9, cmp
         assert res.metrics["theta_hat_host_vs_target"] == 0.0
+        return
+    chk = closed_loop_check(model, res, host, frames)
+    assert chk["ok"], chk["problem"]
+    if chk["first_event"] is None:  # no encoders here; no region boundary within rounding
+        assert chk["whole_run"] <= TRAJECTORY_BOUND
+    replay = replay_on_host(model, frames, "float")
+    # the instruction list run in NumPy (double) is the host's generated C in double
+    plain = ~replay["branched"]
+    scale = float(np.max(np.abs(replay["tau"])))
+    assert np.max(np.abs(replay["reference"] - replay["tau"])[plain]) <= 1e-12 * scale
+    # the check catches an injected error: one sample's torque 1e-3 relative off, or all
+    k = len(frames) // 2
+    one = [dataclasses.replace(f, tau=f.tau * (1 + 1e-3)) if f.k == k else f for f in frames]
+    wrong = closed_loop_check(model, res, host, one)
+    assert not wrong["ok"] and "running-error bound" in wrong["problem"]
+    assert wrong["controller"]["sample"] == k
+    every = [dataclasses.replace(f, tau=f.tau * (1 + 1e-3)) for f in frames]
+    assert closed_loop_check(model, res, host, every)["controller"]["violations"] > len(frames)
+
+
+def test_float_loop_with_encoders_leaves_the_bound_only_at_a_count_flip():
+    """2^17-count encoders (MuJoCo plant): the float and the double loop agree to 1e-4 until
+    the first sample where their encoder counts differ, by one count; from there one count
+    (4.8e-5 rad) steps the filtered qd and tau, and the comparison of the whole run exceeds it."""
+    m = rc.build(load_spec("specs/elbow_3dof_realistic.yaml"))
+    frames: list = []
+    res = fil.simulate_on_target(m, "float", duration=0.15, frames=frames)
+    host = simulate(m, backend="c", mode="sampled", duration=0.15)
+    chk = closed_loop_check(m, res, host, frames)
+    assert chk["ok"], chk["problem"]
+    assert chk["first_count_flip"] is not None and chk["first_event"] == chk["first_count_flip"]
+    assert chk["before_event"] <= TRAJECTORY_BOUND < chk["whole_run"]
+    k = chk["first_count_flip"]
+    delta = 2 * np.pi / 131072
+    counts = [np.round(r.diagnostics["q_meas"][k] / delta) for r in (res, host)]
+    assert np.max(np.abs(counts[0] - counts[1])) == 1
 
 
 @pytest.mark.parametrize("mangle, message", [

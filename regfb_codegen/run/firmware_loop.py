@@ -502,7 +502,7 @@ def _stats(x: np.ndarray) -> dict[str, float]:
 
 def simulate_on_target(model: Any, precision: str = "double", *, duration: float | None = None,
                        engine: str | None = None, q0: Any = None, substeps: int = 4,
-                       timeout: float = 20.0) -> Any:
+                       timeout: float = 20.0, frames: list[Frame] | None = None) -> Any:
     """:func:`regfb_codegen.run.simulation.simulate` (sampled mode) with the firmware on QEMU.
 
     Returns
@@ -511,7 +511,8 @@ def simulate_on_target(model: Any, precision: str = "double", *, duration: float
         ``simulate``'s result; its metrics add ``controller`` ("cortex-m4"), ``precision``,
         ``target_instructions_per_step`` (mean and worst over the run's step calls),
         ``target_insns_per_tick`` (the calibration) and ``theta_hat_host_vs_target`` (largest
-        relative difference of the host's theta_hat update and the target's).
+        relative difference of the host's theta_hat update and the target's). A ``frames``
+        list is extended with the run's :attr:`TargetController.frames`.
     """
     from regfb_codegen.run.simulation import simulate
 
@@ -523,6 +524,8 @@ def simulate_on_target(model: Any, precision: str = "double", *, duration: float
                            target_instructions_per_step=_stats(insns),
                            target_insns_per_tick=target.insns_per_tick,
                            theta_hat_host_vs_target=target.theta_hat_mismatch)
+        if frames is not None:
+            frames.extend(target.frames)
     return res
 
 

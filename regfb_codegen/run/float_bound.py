@@ -33,8 +33,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["U_FLOAT", "RHO_LIBM", "BOUND_FACTOR", "running_error", "replay_on_host",
-           "check_replay"]
+__all__ = ["U_FLOAT", "RHO_LIBM", "BOUND_FACTOR", "TRAJECTORY_BOUND", "running_error",
+           "replay_on_host", "check_replay", "count_flips", "closed_loop_check"]
 
 #: Unit roundoff of IEEE binary32 (round to nearest).
 U_FLOAT = 2.0 ** -24
@@ -343,3 +343,102 @@ def check_replay(replay: dict[str, np.ndarray], factor: float = BOUND_FACTOR
             "branch_shift": float(np.max(shift, initial=0.0)),
             "emulated_vs_target": float(np.max(np.abs(replay["emulated"]
                                                       - replay["tau_target"]))) / scale}
+
+
+#: The float build's closed loop against the host double loop, relative (the worst of q, qd,
+#: theta_hat, tau over the samples before the first discontinuity event, see
+#: :func:`closed_loop_check`; and the tracking error at the end of the window).
+TRAJECTORY_BOUND = 1e-4
+
+
+def _deviation(target: Any, host: Any, k: int) -> np.ndarray:
+    """Per sample, the worst over q, qd, theta_hat, tau of ``|a_k - b_k|_inf / max |b|_inf``."""
+    from regfb_codegen.run.firmware_loop import COMPARED
+
+    out = np.zeros(k)
+    for name in COMPARED:
+        a, b = getattr(target, name)[:k], getattr(host, name)[:k]
+        scale = float(np.max(np.abs(b))) if b.size else 0.0
+        d = np.max(np.abs(a - b), axis=1) if a.ndim > 1 else np.abs(a - b)
+        out = np.maximum(out, d / scale if scale > 0 else d)
+    return out
+
+
+def count_flips(model: Any, target: Any, host: Any, k: int) -> np.ndarray:
+    """Samples at which the two runs' encoder counts (``simulation.sensing.encoder_counts``)
+    differ, from their ``q_meas`` diagnostics (empty without encoders)."""
+    sensing = getattr(model.spec.simulation, "sensing", None)
+    counts = getattr(sensing, "encoder_counts", None)
+    qa, qb = target.diagnostics.get("q_meas"), host.diagnostics.get("q_meas")
+    if counts is None or qa is None or qb is None:
+        return np.zeros(0, dtype=int)
+    delta = 2.0 * np.pi / np.asarray(counts, dtype=float)
+    ca = np.round(np.asarray(qa[:k]) / delta)
+    cb = np.round(np.asarray(qb[:k]) / delta)
+    return np.flatnonzero(np.any(ca != cb, axis=1))
+
+
+def closed_loop_check(model: Any, target: Any, host: Any, frames: list[Any]) -> dict[str, Any]:
+    """The float build's documented bounds on one closed-loop run (README, "Float bound").
+
+    1. Controller, every sample: the target's torque within :data:`BOUND_FACTOR` times the
+       running-error bound of the host double controller on the same inputs
+       (:func:`replay_on_host`, :func:`check_replay`).
+    2. Trajectory: the worst relative difference of q, qd, theta_hat, tau from the host double
+       loop at most :data:`TRAJECTORY_BOUND` over the samples before the first discontinuity
+       event: a sample where the two runs' encoder counts differ (a float torque difference
+       moved the plant across a count boundary; one count then steps the filtered qd and so
+       tau) or where a comparison of the law within rounding of its boundary went the other
+       way (:func:`running_error`); over the whole run when there is none.
+    3. Metrics: the tracking error at the end of the window within :data:`TRAJECTORY_BOUND`
+       relative of the host's.
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    target, host : SimulationResult
+        The float firmware-in-the-loop run and the host double run over the same window.
+    frames : list of Frame
+        The target run's frames.
+
+    Returns
+    -------
+    dict
+        ``ok``, ``problem`` (one line, empty when ok), ``controller`` (:func:`check_replay`),
+        ``count_flips`` (number; ``first_count_flip`` the first sample or ``None``),
+        ``first_branch``, ``first_event``, ``before_event`` (the worst deviation before it),
+        ``first_above_1e-6`` (first sample whose deviation exceeds 1e-6, or ``None``),
+        ``whole_run`` and ``tracking_error_relative``.
+    """
+    k = min(target.t.size, host.t.size, len(frames))
+    ctrl = check_replay(replay_on_host(model, frames[:k], "float"))
+    flips = count_flips(model, target, host, k)
+    dev = _deviation(target, host, k)
+    first_flip = int(flips[0]) if flips.size else None
+    first_branch = ctrl["branched_samples"][0] if ctrl["branched_samples"] else None
+    events = [e for e in (first_flip, first_branch) if e is not None]
+    first_event = min(events) if events else None
+    before = float(np.max(dev[:first_event], initial=0.0))
+    above = np.flatnonzero(dev > 1e-6)
+    te_t = float(target.metrics.get("tracking_error_final", float("nan")))
+    te_h = float(host.metrics.get("tracking_error_final", float("nan")))
+    te_rel = abs(te_t - te_h) / abs(te_h) if te_h else abs(te_t - te_h)
+    problem = ""
+    if not ctrl["ok"]:
+        problem = (f"float torque beyond {BOUND_FACTOR:g} x its running-error bound at "
+                   f"{ctrl['violations']} sample-joint entries (worst: sample {ctrl['sample']}, "
+                   f"joint {ctrl['joint']}, error {ctrl['error']:.3g} N m, bound "
+                   f"{ctrl['bound']:.3g} N m)")
+    elif not before <= TRAJECTORY_BOUND:
+        where = "the run" if first_event is None else f"sample {first_event}"
+        problem = (f"float closed loop {before:.3g} relative from the host double loop before "
+                   f"{where} (bound {TRAJECTORY_BOUND:g})")
+    elif not te_rel <= TRAJECTORY_BOUND:
+        problem = (f"float tracking error {te_t:.7g} against the host's {te_h:.7g} "
+                   f"({te_rel:.3g} relative, bound {TRAJECTORY_BOUND:g})")
+    return {"ok": not problem, "problem": problem, "controller": ctrl,
+            "count_flips": int(flips.size), "first_count_flip": first_flip,
+            "first_branch": first_branch, "first_event": first_event, "before_event": before,
+            "first_above_1e-6": int(above[0]) if above.size else None,
+            "whole_run": float(np.max(dev, initial=0.0)), "tracking_error_relative": te_rel}

@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from regfb_codegen.errors import ToolError
+from regfb_codegen.run.float_bound import TRAJECTORY_BOUND
 
 __all__ = ["measure_target", "golden_counts", "record_in_manifest", "CPI", "CLOCK_HZ",
            "DURATION"]
@@ -49,10 +50,12 @@ CPI = 1.5
 CLOCK_HZ = 168e6
 #: Default closed-loop window [s].
 DURATION = 0.5
-#: Bound of the float build against the host double loop over the window (relative, the worst
-#: of q, qd, theta_hat, tau): the contract of the tests and of ``regfb measure-target``.
-FLOAT_BOUND = 1e-4
-#: Bound of the double build (relative).
+#: Bound of the float build against the host double loop (relative, the worst of q, qd,
+#: theta_hat, tau before the first count flip or branch, and the tracking error): the closed-loop
+#: part of :func:`regfb_codegen.run.float_bound.closed_loop_check`, which ``regfb
+#: measure-target`` applies (with the controller's running-error bound per sample).
+FLOAT_BOUND = TRAJECTORY_BOUND
+#: Bound of the double build (relative, the worst of q, qd, theta_hat, tau over the window).
 DOUBLE_BOUND = 1e-9
 
 
@@ -94,11 +97,17 @@ def golden_counts(model: Any, precision: str, timeout: float = 20.0) -> dict[str
 
 def _closed_loop(model: Any, precision: str, duration: float) -> dict[str, Any]:
     from regfb_codegen.run.firmware_loop import compare_with_host, simulate_on_target
+    from regfb_codegen.run.float_bound import closed_loop_check
     from regfb_codegen.run.simulation import simulate
 
-    res = simulate_on_target(model, precision, duration=duration)
+    frames: list[Any] = []
+    res = simulate_on_target(model, precision, duration=duration, frames=frames)
     host = simulate(model, backend="c", mode="sampled", duration=duration)
     cmp = compare_with_host(res, host)
+    check = _float_record(closed_loop_check(model, res, host, frames)) if (
+        precision == "float") else {"ok": cmp["worst"] <= DOUBLE_BOUND, "problem": "" if (
+            cmp["worst"] <= DOUBLE_BOUND) else f"double closed loop {cmp['worst']:.3g} relative "
+        f"from the host double loop (bound {DOUBLE_BOUND:g})"}
     ticks = res.metrics["target_instructions_per_step"]
     steps = int(res.t.size)
     engine = str(res.metrics.get("engine") or model.spec.simulation.engine)
@@ -108,7 +117,24 @@ def _closed_loop(model: Any, precision: str, duration: float) -> dict[str, Any]:
             "target_vs_host": float(f"{cmp['worst']:.3g}"),
             "tracking_error_final_target": float(f"{cmp['tracking_error_final_target']:.7g}"),
             "tracking_error_final_host": float(f"{cmp['tracking_error_final_host']:.7g}"),
-            "success": bool(res.metrics["success"])}
+            "success": bool(res.metrics["success"]), "bound": check}
+
+
+def _float_record(check: dict[str, Any]) -> dict[str, Any]:
+    """:func:`~regfb_codegen.run.float_bound.closed_loop_check`'s result, rounded for the
+    manifest."""
+    c = check["controller"]
+
+    def g(v: Any) -> Any:
+        return float(f"{v:.3g}") if isinstance(v, float) else v
+
+    return {"ok": check["ok"], "problem": check["problem"],
+            "controller_error_over_bound": g(c["ratio"]),
+            "controller_error_relative": g(c["error_relative"]),
+            "branched_samples": c["branched_samples"], "branch_shift": g(c["branch_shift"]),
+            **{k: g(check[k]) for k in ("count_flips", "first_count_flip", "first_event",
+                                        "before_event", "first_above_1e-6", "whole_run",
+                                        "tracking_error_relative")}}
 
 
 def _version(cmd: list[str]) -> str:
