@@ -508,7 +508,8 @@ def _cmd_measure_target(args: argparse.Namespace) -> int:
             print(f"{m.name} {prec}: golden vectors {g['mean']:,.0f} / {g['worst']:,} "
                   f"(tau error {g['tau_error']:.2g}); closed loop {c['duration']:g} s "
                   f"{c['mean']:,.0f} / {c['worst']:,} ({100 * c['share_of_period']:.1f} % of "
-                  f"the period, estimate); vs host {c['target_vs_host']:.3g}")
+                  f"the period, estimate); vs host {c['target_vs_host']:.3g}"
+                  + _float_bound_note(c["bound"]))
             if g["refused"] or not c["success"] or not c["bound"]["ok"]:
                 if c["bound"]["problem"]:
                     print(f"{m.name} {prec}: bound not met: {c['bound']['problem']}",
@@ -516,6 +517,16 @@ def _cmd_measure_target(args: argparse.Namespace) -> int:
                 status = EXIT_CHECK
         print(f"{out / 'manifest.json'}: cortex_m4_instructions recorded")
     return status
+
+
+def _float_bound_note(b: dict[str, Any]) -> str:
+    """The float build's bounds in one clause of the ``measure-target`` line (README, "Float
+    bound"); empty for the double build."""
+    if "controller_error_over_bound" not in b:
+        return ""
+    where = "the run" if b["first_event"] is None else f"sample {b['first_event']}"
+    return (f" (controller error {b['controller_error_over_bound']:.2g} of its bound; "
+            f"{b['before_event']:.2g} before {where}; {b['count_flips']} encoder count flips)")
 
 
 def _cmd_robustness(args: argparse.Namespace) -> int:

@@ -192,3 +192,29 @@ def test_measure_target_refuses_a_stale_folder(tmp_path, capsys):
     (tmp_path / "g").mkdir()
     assert main(["measure-target", SPEC, "-o", str(tmp_path / "g")]) == 2
     assert "not up to date" in capsys.readouterr().err
+
+
+def test_measure_target_exits_1_with_the_reason_when_a_float_bound_fails(tmp_path, capsys,
+                                                                        monkeypatch):
+    """The command's verdict and message come from the record's ``bound`` entries (the QEMU
+    runs are replaced by a record whose float closed loop failed its check)."""
+    from regfb_codegen.cli import main
+    from regfb_codegen.run import target_cost
+
+    out = tmp_path / "g"
+    assert main(["generate", SPEC, "-o", str(out)]) == 0
+    part = {"mean": 1.0, "worst": 1, "steps": 1, "refused": 0, "tau_error": 0.0,
+            "share_of_period": 0.0}
+    loop = {**part, "duration": 0.5, "target_vs_host": 0.0, "success": True}
+    problem = "float torque beyond 2 x its running-error bound at 1 sample-joint entries"
+    record = {p: {"golden_vectors": part, "closed_loop": {**loop, "bound": {
+        "ok": p == "double", "problem": "" if p == "double" else problem,
+        **({} if p == "double" else {"controller_error_over_bound": 5.0, "first_event": None,
+                                     "before_event": 0.0, "count_flips": 0})}}}
+              for p in ("double", "float")}
+    monkeypatch.setattr(target_cost, "measure_target", lambda m, d, log=None: record)
+    monkeypatch.setattr(target_cost, "record_in_manifest", lambda folder, rec: out)
+    capsys.readouterr()
+    assert main(["measure-target", SPEC, "-o", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert f"float: bound not met: {problem}" in err

@@ -12,7 +12,10 @@ both builds, double and float, twice:
   torque compared with the expected one;
 * in closed loop: :func:`regfb_codegen.run.firmware_loop.simulate_on_target` for ``duration``
   seconds of the spec's own loop (plant, sensors, encoders), beside the host double loop in C
-  over the same time.
+  over the same time; the closed loop's ``bound`` entry is the contract: the double build
+  within :data:`DOUBLE_BOUND` of the host loop, the float build within the bounds of
+  :func:`regfb_codegen.run.float_bound.closed_loop_check` (README, "Float bound");
+  ``regfb measure-target`` exits 1 with the reason when one fails.
 
 Each gives the mean and the worst count. The record (manifest key ``cortex_m4_instructions``)
 also names the toolchain (cross compiler, QEMU) and ``sources_sha256``
