@@ -471,18 +471,24 @@ def _compare_engines(args: argparse.Namespace, model: Model, res: Any, engine: s
 def _simulate_on_target(model: Model, args: argparse.Namespace, mode: str, engine: str,
                         q0: Any) -> Any:
     """``simulate --controller cortex-m4``: the firmware on QEMU, then the host double loop
-    over the same time, compared (metric ``target_vs_host``)."""
+    over the same time, compared (metric ``target_vs_host``; the float build's bounds as
+    ``float_bound``)."""
     from regfb_codegen.run.firmware_loop import compare_with_host, simulate_on_target
     from regfb_codegen.run.simulation import simulate
 
     if mode != "sampled":
         raise SpecError("--controller cortex-m4 runs the sampled loop only (drop --mode "
                         "continuous)", file=args.spec)
+    frames: list[Any] = []
     res = simulate_on_target(model, args.precision, duration=args.duration, engine=engine,
-                             q0=q0)
+                             q0=q0, frames=frames)
     host = simulate(model, backend="c", mode="sampled", duration=args.duration,
                     generated_dir=args.generated, q0=q0, engine=engine)
     res.metrics["target_vs_host"] = compare_with_host(res, host)
+    if args.precision == "float":  # README, "Float bound"
+        from regfb_codegen.run.float_bound import closed_loop_check
+
+        res.metrics["float_bound"] = closed_loop_check(model, res, host, frames)
     return res
 
 

@@ -131,6 +131,8 @@ def _error(op: str, a: np.ndarray, b: np.ndarray, ea: np.ndarray, eb: np.ndarray
 
 
 _COMPARE = ("LT", "LE", "EQ", "NE")
+#: Samples evaluated together by :func:`replay_on_host` (memory: slots x samples x 8 bytes).
+_CHUNK = 1000
 
 
 def _apply_float(op: str, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -287,14 +289,16 @@ def replay_on_host(model: Any, frames: list[Any], precision: str = "float",
             if not rows:
                 continue
             f = model.functions[key]
-            inputs = [np.array([np.atleast_1d(np.asarray(args[i][nm], dtype=float)).ravel()
-                                for i in rows]) for nm in f.name_in()]
-            run = running_error(f, inputs)
             j = f.name_out().index("tau")
-            bound[rows] = run["bounds"][j]
-            reference[rows] = saturate(run["values"][j], limits)
-            emulated[rows] = saturate(run["float"][j], limits)
-            branched[rows] = run["branched"]
+            for start in range(0, len(rows), _CHUNK):  # a work vector of samples per slot
+                part = rows[start:start + _CHUNK]
+                inputs = [np.array([np.atleast_1d(np.asarray(args[i][nm], dtype=float)).ravel()
+                                    for i in part]) for nm in f.name_in()]
+                run = running_error(f, inputs)
+                bound[part] = run["bounds"][j]
+                reference[part] = saturate(run["values"][j], limits)
+                emulated[part] = saturate(run["float"][j], limits)
+                branched[part] = run["branched"]
         if limits is not None:  # the float build clamps to fl(limit)
             lim = np.asarray(limits, dtype=float)
             clamped = np.abs(reference) >= lim  # clamping moves two values closer, never apart
