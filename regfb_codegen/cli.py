@@ -474,6 +474,7 @@ def _simulate_on_target(model: Model, args: argparse.Namespace, mode: str, engin
     over the same time, compared (metric ``target_vs_host``; the float build's bounds as
     ``float_bound``)."""
     from regfb_codegen.run.firmware_loop import compare_with_host, simulate_on_target
+    from regfb_codegen.run.float_bound import closed_loop_check
     from regfb_codegen.run.simulation import simulate
 
     if mode != "sampled":
@@ -486,8 +487,6 @@ def _simulate_on_target(model: Model, args: argparse.Namespace, mode: str, engin
                     generated_dir=args.generated, q0=q0, engine=engine)
     res.metrics["target_vs_host"] = compare_with_host(res, host)
     if args.precision == "float":  # README, "Float bound"
-        from regfb_codegen.run.float_bound import closed_loop_check
-
         res.metrics["float_bound"] = closed_loop_check(model, res, host, frames)
     return res
 
@@ -515,7 +514,7 @@ def _cmd_measure_target(args: argparse.Namespace) -> int:
                   f"(tau error {g['tau_error']:.2g}); closed loop {c['duration']:g} s "
                   f"{c['mean']:,.0f} / {c['worst']:,} ({100 * c['share_of_period']:.1f} % of "
                   f"the period, estimate); vs host {c['target_vs_host']:.3g}"
-                  + _float_bound_note(c["bound"]))
+                  + target_cost.bound_note(c["bound"]))
             if g["refused"] or not c["success"] or not c["bound"]["ok"]:
                 if c["bound"]["problem"]:
                     print(f"{m.name} {prec}: bound not met: {c['bound']['problem']}",
@@ -523,16 +522,6 @@ def _cmd_measure_target(args: argparse.Namespace) -> int:
                 status = EXIT_CHECK
         print(f"{out / 'manifest.json'}: cortex_m4_instructions recorded")
     return status
-
-
-def _float_bound_note(b: dict[str, Any]) -> str:
-    """The float build's bounds in one clause of the ``measure-target`` line (README, "Float
-    bound"); empty for the double build."""
-    if "controller_error_over_bound" not in b:
-        return ""
-    where = "the run" if b["first_event"] is None else f"sample {b['first_event']}"
-    return (f" (controller error {b['controller_error_over_bound']:.2g} of its bound; "
-            f"{b['before_event']:.2g} before {where}; {b['count_flips']} encoder count flips)")
 
 
 def _cmd_robustness(args: argparse.Namespace) -> int:

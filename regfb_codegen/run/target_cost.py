@@ -43,8 +43,8 @@ import numpy as np
 from regfb_codegen.errors import ToolError
 from regfb_codegen.run.float_bound import TRAJECTORY_BOUND
 
-__all__ = ["measure_target", "golden_counts", "record_in_manifest", "CPI", "CLOCK_HZ",
-           "DURATION"]
+__all__ = ["measure_target", "golden_counts", "record_in_manifest", "bound_note", "CPI",
+           "CLOCK_HZ", "DURATION"]
 
 #: Cycles per instruction of the share estimate (single-cycle ALU/FPU, 2-cycle loads, branch
 #: refills and flash wait states behind an accelerator: an assumption, not a measurement).
@@ -138,6 +138,16 @@ def _float_record(check: dict[str, Any]) -> dict[str, Any]:
             **{k: g(check[k]) for k in ("count_flips", "first_count_flip", "first_event",
                                         "before_event", "first_above_1e-6", "whole_run",
                                         "tracking_error_relative")}}
+
+
+def bound_note(b: dict[str, Any]) -> str:
+    """The float build's bounds in one clause of the ``measure-target`` line (README, "Float
+    bound"); empty for the double build's record."""
+    if "controller_error_over_bound" not in b:
+        return ""
+    where = "the run" if b["first_event"] is None else f"sample {b['first_event']}"
+    return (f" (controller error {b['controller_error_over_bound']:.2g} of its bound; "
+            f"{b['before_event']:.2g} before {where}; {b['count_flips']} encoder count flips)")
 
 
 def _version(cmd: list[str]) -> str:
