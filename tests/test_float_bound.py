@@ -65,3 +65,16 @@ def test_check_replay_catches_a_relative_error_of_1e_3():
     bad = dict(good, error=np.abs(tau * (1 + 1e-3) - tau))
     out = fb.check_replay(bad)
     assert not out["ok"] and out["violations"] > 0 and out["ratio"] > fb.BOUND_FACTOR
+
+
+def test_exact_zero_operands_give_a_finite_bound_and_a_nan_one_fails_the_check():
+    x, y = ca.SX.sym("x"), ca.SX.sym("y")
+    f = ca.Function("h", [x, y], [x * ca.sqrt(y)])  # sqrt at 0: an infinite partial
+    _, e, _, _ = _one(f, [0.5, 0.5], [0.0, 0.25])
+    # y = 0: sqrt rounds 0 (no error), its operand is exact, so the infinite partial adds
+    # nothing; y = 0.25: sqrt rounded (u 0.5) times |x|, then the product rounded (u 0.25)
+    assert e.tolist() == [0.0, 0.5 * U * 0.5 + U * 0.25]
+    nan = {"tau": np.ones((2, 1)), "reference": np.ones((2, 1)), "emulated": np.ones((2, 1)),
+           "tau_target": np.ones((2, 1)), "bound": np.array([[np.nan], [1.0]]),
+           "error": np.array([[1e-9], [0.0]])}
+    assert not fb.check_replay(nan)["ok"]

@@ -74,7 +74,7 @@ def _partials(op: str, a: np.ndarray, b: np.ndarray, v: np.ndarray
         if op in table:
             return table[op]
         if op in ("POW", "CONSTPOW"):
-            return (np.abs(b * v / a), np.abs(np.log(np.abs(a)) * v))
+            return (np.abs(b * np.power(a, b - 1.0)), np.abs(np.log(np.abs(a)) * v))
         if op == "ATAN2":
             r2 = a * a + b * b
             return (np.abs(b / r2), np.abs(a / r2))
@@ -126,8 +126,10 @@ def _error(op: str, a: np.ndarray, b: np.ndarray, ea: np.ndarray, eb: np.ndarray
         return np.where((a != 0) | np.isnan(a), eb, 0.0)
     da, db = _partials(op, a, b, v)
     rho = 0.0 if op in _EXACT else 1.0 if op in _ROUNDED else RHO_LIBM
-    with np.errstate(all="ignore"):
-        return np.asarray(da * ea + db * eb + rho * U_FLOAT * np.abs(v), dtype=float)
+    with np.errstate(all="ignore"):  # an exact operand adds nothing, whatever its partial
+        ta = np.where(ea == 0.0, 0.0, da * ea)
+        tb = np.where(eb == 0.0, 0.0, db * eb)
+        return np.asarray(ta + tb + rho * U_FLOAT * np.abs(v), dtype=float)
 
 
 _COMPARE = ("LT", "LE", "EQ", "NE")
@@ -333,9 +335,10 @@ def check_replay(replay: dict[str, np.ndarray], factor: float = BOUND_FACTOR
         return {"ratio": 0.0, "ok": True, "violations": 0, "samples": 0}
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(err == 0.0, 0.0, err / bnd)
-    k, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+    k, j = np.unravel_index(int(np.argmax(np.where(np.isnan(ratio), np.inf, ratio))),
+                            ratio.shape)
     scale = max(float(np.max(np.abs(replay["tau"]))), 1e-300)
-    viol = int(np.count_nonzero(ratio > factor))
+    viol = int(np.count_nonzero(~(ratio <= factor)))  # a NaN ratio is a violation
     branched = np.asarray(replay.get("branched", np.zeros(err.shape[0], dtype=bool)))
     shift = np.abs(replay["reference"] - replay["tau"]).max(axis=1)
     return {"ratio": float(ratio[k, j]), "sample": int(k), "joint": int(j),
