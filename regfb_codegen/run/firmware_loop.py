@@ -20,6 +20,11 @@ type, length, CRC, sequence number); a frame that fails, a step the firmware ref
 exiting or no frame within ``timeout`` seconds raises :class:`FirmwareLoopError` with one
 clear line, and QEMU is stopped.
 
+Float bound. :attr:`TargetController.frames` keeps every control period as the target saw it
+(the frame's reals as received, the reply); :mod:`regfb_codegen.run.float_bound` evaluates the
+host's double controller on them and holds the float build to its documented bounds (README,
+"Float bound").
+
 Cost per step. QEMU runs with ``-icount shift=0``: the virtual clock advances 1 ns per
 executed guest instruction, so the 25 MHz SysTick the firmware reads around each ``step``
 call counts one tick per 40 instructions. The firmware also times a loop of a known
