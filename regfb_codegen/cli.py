@@ -471,18 +471,23 @@ def _compare_engines(args: argparse.Namespace, model: Model, res: Any, engine: s
 def _simulate_on_target(model: Model, args: argparse.Namespace, mode: str, engine: str,
                         q0: Any) -> Any:
     """``simulate --controller cortex-m4``: the firmware on QEMU, then the host double loop
-    over the same time, compared (metric ``target_vs_host``)."""
+    over the same time, compared (metric ``target_vs_host``; the float build's bounds as
+    ``float_bound``)."""
     from regfb_codegen.run.firmware_loop import compare_with_host, simulate_on_target
+    from regfb_codegen.run.float_bound import closed_loop_check
     from regfb_codegen.run.simulation import simulate
 
     if mode != "sampled":
         raise SpecError("--controller cortex-m4 runs the sampled loop only (drop --mode "
                         "continuous)", file=args.spec)
+    frames: list[Any] = []
     res = simulate_on_target(model, args.precision, duration=args.duration, engine=engine,
-                             q0=q0)
+                             q0=q0, frames=frames)
     host = simulate(model, backend="c", mode="sampled", duration=args.duration,
                     generated_dir=args.generated, q0=q0, engine=engine)
     res.metrics["target_vs_host"] = compare_with_host(res, host)
+    if args.precision == "float":  # README, "Float bound"
+        res.metrics["float_bound"] = closed_loop_check(model, res, host, frames)
     return res
 
 
@@ -508,9 +513,12 @@ def _cmd_measure_target(args: argparse.Namespace) -> int:
             print(f"{m.name} {prec}: golden vectors {g['mean']:,.0f} / {g['worst']:,} "
                   f"(tau error {g['tau_error']:.2g}); closed loop {c['duration']:g} s "
                   f"{c['mean']:,.0f} / {c['worst']:,} ({100 * c['share_of_period']:.1f} % of "
-                  f"the period, estimate); vs host {c['target_vs_host']:.3g}")
-            bound = target_cost.DOUBLE_BOUND if prec == "double" else target_cost.FLOAT_BOUND
-            if g["refused"] or not c["success"] or not c["target_vs_host"] <= bound:
+                  f"the period, estimate); vs host {c['target_vs_host']:.3g}"
+                  + target_cost.bound_note(c["bound"]))
+            if g["refused"] or not c["success"] or not c["bound"]["ok"]:
+                if c["bound"]["problem"]:
+                    print(f"{m.name} {prec}: bound not met: {c['bound']['problem']}",
+                          file=sys.stderr)
                 status = EXIT_CHECK
         print(f"{out / 'manifest.json'}: cortex_m4_instructions recorded")
     return status
