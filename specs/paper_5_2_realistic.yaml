@@ -9,8 +9,13 @@
 # N = 4); with 0.3 N m of Coulomb friction it creeps (tau = 0.30 N m, q2 creeps 0.13 rad in 10 s) and
 # never sees the view. With a stiff velocity loop the arm follows the flow of P_R, but the speed of
 # that flow falls ~150x from the start to the occlusion (h^3 u, Eq. (15)); through the occlusion only
-# P_R carries the arm (Eq. (40) is flat inside it), and the exit band of P_I is a step of P_D whose
-# kick grows with alpha_x k_T1, the gain that sets the tracking stiffness against friction.
+# P_R carries the arm (Eq. (40) is flat inside it). Leaving the occlusion the arm crosses the weight
+# band of (A.3), where the matrix I - J_x^+ A J_x inverted in Eq. (53) has det = 1 - dw/dx . u
+# (Eqs. 50-51): with the task region's upper side 2.25 V it is negative in that band for half of the
+# circle's phases, and a run that leaves the occlusion at such a phase diverges (measured: the
+# earlier gains with the calibrated camera, and the generated example loop with k_T1 = 2). The
+# upper side 1.5 V keeps it >= 0.42 where the arm leaves the occlusion for every phase (below).
+# The camera is the model's (calibrated): the paper takes J_x as known (simulation.sensors below).
 name: paper_5_2_realistic
 description: >
   Sec. 5.2 with joint friction, armature, torque limits, 2^17-count encoders and one sample of
@@ -24,7 +29,10 @@ robot:
   # CHOICE torque limits 20 N m per joint, as specs/paper_5_1_realistic.yaml.
   torque_limits: [20.0, 20.0]
   # CHOICE the model's joints as specs/paper_5_1_realistic.yaml: the drive's nominal friction and
-  # armature (theta_hat(0), adapted by Eq. (55)), v_s = 0.01 rad/s in the model's tanh(q_r-dot / v_s).
+  # armature (theta_hat(0), adapted by Eq. (55)); v_s = 0.005 rad/s in the model's
+  # tanh(q_r-dot / v_s) (paper_5_1_realistic.yaml: 0.01): joint 1 reverses slowly on the circle,
+  # and while |q_r-dot_1| < ~2 v_s the model's friction falls short of the plant's 0.3 N m and the
+  # joint sticks (README "Realistic plant, Sec. 5.2").
   joints:
     - {viscous: 0.1, coulomb: 0.3, coulomb_smoothing: 0.005, armature: 0.02}
     - {viscous: 0.1, coulomb: 0.3, coulomb_smoothing: 0.005, armature: 0.02}
@@ -70,14 +78,17 @@ regions:
         center: [-0.42, 0.13]  # p_r1
         lower: [-0.48, 0.06]   # p_b1k where p_1k <= p_r1k
         upper: [-0.36, 0.19]   # p_b1k where p_1k >  p_r1k
-        # SCALED k_rE1 = 1e-7 (paper 3e-7; paper_5_2_field_of_view.yaml 1e-9). With friction only the
+        # SCALED k_rE1 = 2e-7 (paper 3e-7; paper_5_2_field_of_view.yaml 1e-9). With friction only the
         # flow of P_R carries the arm to the view and through the occlusion (P_D of Eq. (40) is flat
         # inside it), and that flow, 2 k_rE1 h^3 u / (p_b - p_r) per axis with N = 4, falls ~150x
         # from the start (h_E1,2 = 63) to the occlusion (h ~ 15): with the shipped 5.2 gains (1e-9,
         # K_s = 0.04) the arm creeps (tau = 0.30 N m, the Coulomb friction) and is not in the view
         # after 10 s; 3e-9 with K_s = 1 neither; 1e-8 (K_s = 1) stalls on the occlusion's
         # reference band (the saddle of Remark 5(iv)); 1e-7 starts at
-        # q_r-dot = (0.9, 1.7) rad/s (tau(0) = 4.0 / 7.1 N m) and crosses the occlusion in 4 s.
+        # q_r-dot = (0.9, 1.7) rad/s (tau(0) = 4.0 / 7.1 N m); with the flat exit band of P_I
+        # below (k_c11 = k_T1/N) it creeps for more than 60 s below the occlusion on the
+        # example loop's plant, 2e-7 leaves it at 3.7 s (tau(0) = 7.6 / 14.0 N m; 3e-7: 33
+        # samples at 20 N m at the start).
         k_r: 2.0e-7
   desired:                     # regions in x (volts)
     external:
@@ -94,48 +105,57 @@ regions:
         # the stretched arm (q2 = 0, |p| = 0.7218 m) passes within 1.0987 V of x_E1 in the
         # order-10 norm of the view, inside c = 1.2 V, beside the occlusion where w_I > 0
         # (w up to 0.065 there, J_x^+ of Eq. (53) a 0/0); with c = 1.05 V f_w >= 0.57 on the
-        # whole stretched arm, so w = 0 there. Measured: the 60 s run unchanged (8.2 mV either).
+        # whole stretched arm, so w = 0 there. Measured (earlier gains): the 60 s run unchanged (8.2 mV either).
         weight: {semi_axes: [1.05, 1.05], kappa: 0.8}
     internal:
       # Eqs. (23), (37): the occlusion, x-feedback infeasible where f_I11 < 0.
       - center: [-0.22, 1.75]  # x_I11
         semi_axes: [1.12, 0.2]   # b_111, b_112
         order: 2               # n_I11
-        # SCALED kappa_I11 = 1.5 (paper 1.25): the band of Eq. (38) between the occlusion and its
-        # reference region, 0.05 V high at 1.25, is where P_D steps between the inside value k_c
-        # and P_T outside; its gradient is a velocity command alpha_x J^T de_x (Eq. 53) that kicks
-        # the arm. 1.5 doubles the band (0.1 V); the circle's top (1.25 V) stays 0.2 V below the
-        # reference region (1.45 V).
-        kappa: 1.25            # kappa_I11
+        kappa: 1.25            # kappa_I11 as printed
         # CHOICE k_xI11 (not printed) = N^2 / (1 - 1/kappa^2)^(N^2): P_I11 = 1 outside its
         # reference region (Eq. 38), so P_D = P_T + P_E there; the printed pair of Sec. 5.1
-        # (200000, kappa 1.5) gives 1.02, the same normalisation (here with kappa_I11 = 1.5).
+        # (200000, kappa 1.5) gives 1.02, the same normalisation.
         k_x: 16/(1 - 1/1.25**2)**16
-        # CHOICE k_c11 = 0.99 k_T1 / N = 0.2475 (paper_5_2_field_of_view.yaml: k_T1 / N): P_D inside
-        # the occlusion (Eq. 40) just below the top of P_T, so that the entry band descends where
-        # the arm enters (P_T = 0.995 k_T1/N there) and the occlusion is never a well.
+        # CHOICE k_c11 = k_T1 / N = 0.25 as paper_5_2_field_of_view.yaml: P_D inside the
+        # occlusion (Eq. 40) is the top of P_T (Eq. 39), so the occlusion is never a well; with
+        # the task region's upper side at 1.5 V, P_T is at its top over the whole occlusion and
+        # nearly so across the exit band of (38), so the step k_c - P_T there is small (no kick).
+        # Measured with the upper side 2.0 V and k_c11 = 0.99 k_T1/N (k_T1 = 2): the exit kick and
+        # the band of (A.3) crossed where det(I - J_x^+ A J_x) < 0, 49,811 saturated samples on
+        # the example loop's plant.
         k_c: 0.25
-        # CHOICE weight region (A.3): d = (2.8, 0.48) V as paper_5_2_field_of_view.yaml, kappa_w11 =
-        # 0.65 (0.53 there): kappa_w d = (1.82, 0.312) >= kappa_I b = (1.68, 0.3) (Eq. 47) with the
-        # wider reference band; the circle stays 0.02 V outside d (its top x_d = (-0.22, 1.25) V),
-        # so w = 1 on the whole circle. The w band is 0.17 V wide (0.23 V there).
+        # CHOICE weight region (A.3): d = (2.8, 0.48) V, kappa_w11 = 0.53 as
+        # paper_5_2_field_of_view.yaml: kappa_w d = (1.484, 0.254) >= kappa_I b = (1.4, 0.25)
+        # (Eq. 47), and the circle stays 0.02 V outside d (its top x_d = (-0.22, 1.25) V), so
+        # w = 1 on the whole circle. The w band is 0.23 V wide.
         weight: {semi_axes: [2.8, 0.48], kappa: 0.53}
     task:                      # Eq. (27): absolute boundary positions per side
       lower: [-1.72, -1.45]    # x_b1h, x_b1v where x_1k <= x_d1k
+      # CHOICE x_b1v = 1.5 V (paper_5_2_field_of_view.yaml: 2.25 V), 0.25 V above the circle's
+      # top, just above the band of (A.3) below the occlusion. The matrix inverted in Eq. (53) has
+      # det(I - J_x^+ A J_x) = 1 - dw/dx . u with u_k = x_vk (x_bk - x_k) / (x_bk - x_dk)
+      # (Eqs. 50-51): the nearer x_b1v to the band, the smaller u. Where the arm leaves the
+      # occlusion (x = 0.1..0.35 V, y = 1.2..1.5 V) its least value over a period of the circle
+      # is 0.42 at 1.5 V, -0.03 at 1.6 V, -0.44 at 1.7 V and -3.2 at 2.25 V (with kappa_I11 = 1.5,
+      # kappa_w11 = 0.65), so at 2.25 V a run whose arm crosses the band while x_v points
+      # down diverges (1.36 V over the last period with the earlier gains, the calibrated camera
+      # and MuJoCo). At 1.6 V 9-12 samples at 20 N m where the arm enters the circle.
       upper: [1.78, 1.5]       # where x_1k > x_d1k
       # CHOICE boundary: smooth, width 0.1 V (docs/spec.md; a deviation from Eq. (27), docs/theory.md
       # "Deviations from the paper"): the two sides' boundary distances blended over
       # |x_k - x_dk| < 0.1 V, so the Hessian of P_T (in q_r-ddot) does not jump at x_k = x_dk.
-      # Measured (60 s, MuJoCo): per_side (Eq. 27) 10.7 mV, largest per-sample change of tau over
-      # the last period 0.211 N m; smooth 8.2 mV, 0.206 N m; the same transient (peak 17.8 N m,
-      # largest change 11.1 N m at the occlusion's exit, where x_k - x_dk is far from 0).
+      # Measured (60 s, MuJoCo, earlier gains: k_T1 = 1, x_b1v = 2.25 V, the camera 2-3 % off):
+      # per_side (Eq. 27) 10.7 mV, largest per-sample change of tau over the last period
+      # 0.211 N m; smooth 8.2 mV, 0.206 N m; the same transient.
       boundary: smooth
       width: 0.1
       # SCALED k_T1 = 1 (paper 0.1): with a stiff velocity loop the arm follows q_r-dot, and the
       # tracking error is set by alpha_x k_T1 against the friction left over where joint 1
       # reverses (the model's tanh(q_r-dot / v_s) against the plant's exact sign). Measured (60 s,
-      # MuJoCo): k_T1 = 1: 10.7 mV, no sample saturated; 2: 7.9 mV, 17 saturated samples; 3:
-      # 7.4 mV, 40 (the kicks of the occlusion's bands grow with alpha_x k_T1, README).
+      # MuJoCo, this spec): k_T1 = 1: 2.80 mV, no sample saturated; 2 (k_c11 = 0.5): 2.05 mV,
+      # 28 samples at 20 N m where the arm enters the circle (the task region is 0.25 V deep
+      # above the circle's top, so P_T is steep there).
       k_T: 1
 
 trajectory:                    # Eqs. (48)-(49): x_d = x_c + w(x) x_v(t)
@@ -145,7 +165,7 @@ trajectory:                    # Eqs. (48)-(49): x_d = x_c + w(x) x_v(t)
 
 controller:                    # Eqs. (53)-(54)
   # k_p = 1, alpha_x = 1, alpha_r = 1 as printed (paper_5_2_field_of_view.yaml: k_p = 12, which
-  # with K_s = 3 and k_rE1 = 1e-7 puts 20 N m on both motors at the start).
+  # with K_s = 3 and k_rE1 = 1e-7 puts 20 N m on both motors at the start; measured).
   k_p: 1
   alpha_x: 1
   alpha_r: 1
@@ -160,8 +180,8 @@ adaptation:                    # Eq. (55)
   # viscous and one Coulomb column per joint (docs/theory.md "Friction and armature").
   # SCALED L_d = 0.001 for the five inertial parameters (as printed) and 1 for the four friction
   # parameters (viscous1, viscous2, coulomb1, coulomb2; theta_d order of the generated header);
-  # Measured with this spec and L_d = 10 on the friction (as specs/paper_5_1_realistic.yaml):
-  # 9.7 mV, 6 saturated samples at the occlusion's exit; with a plant of 3x the friction 11.6 mV,
+  # Measured with the earlier gains (k_T1 = 1, x_b1v = 2.25 V, the camera 2-3 % off) and L_d = 10
+  # on the friction (as specs/paper_5_1_realistic.yaml): 9.7 mV, 6 saturated samples at the occlusion's exit; with a plant of 3x the friction 11.6 mV,
   # none saturated, where L_d = 1 diverges (README "Realistic plant, Sec. 5.2"). In earlier
   # tuning runs (k_rE1 = 1e-7, K_s = 2, kappa_I11 = 1.25) L_d = 10 drove a Coulomb estimate to
   # -0.35 N m within 2 s and diverged at the occlusion's exit.
@@ -228,7 +248,7 @@ lint:
       reason: at 5 V/m the image circle lies outside the box, so the r-feedback never switches off where w > 0
     - condition: det_B
       where: "*"
-      reason: the circle passes within 0.3 V of the occlusion, so the weight bands are steep; the run crosses them where det_B >= 1 (measured 1 to 6.5)
+      reason: the circle passes within 0.25 V of the occlusion, so the weight bands are steep; where the arm leaves the occlusion det_B >= 0.42 at every phase (x_b1v = 1.5 V), the band falls below 0 only at its ends and the view's where the arm does not pass (the run: det_B 1 to 1.64)
     - condition: conditioning_x
       where: "*"
       reason: r = p has no region around q2 = 0, pi, so J_x is singular at the edge of reach inside the view (w = 0 there)

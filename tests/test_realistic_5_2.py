@@ -5,9 +5,11 @@ The plant of specs/paper_5_1_realistic.yaml (Coulomb 0.3 N m with the exact sign
 velocity from filtered differences, one sample of delay, links 20 % heavier than the model) under
 the field-of-view experiment, MuJoCo as the plant and the generated C at 1 kHz. The first 2.5 s
 are checked here (the 60 s numbers are in the README): the arm, outside the camera's view at the
-start, comes into it on Cartesian feedback, goes into the occlusion heading down towards the
-circle, and the torque stays inside the limits while it does. The shipped 5.2 law on the same
-plant is the contrast: it creeps against the friction and never sees the view.
+start, comes into it on Cartesian feedback, passes the occlusion heading down towards the circle
+and leaves it below, and the torque stays inside the limits while it does. The shipped 5.2 law on
+the same plant is the contrast: it creeps against the friction and never sees the view. The camera
+is the model's (the paper takes J_x as known); the weight band the arm crosses below the
+occlusion keeps the matrix inverted in Eq. (53) invertible for every phase of the circle.
 """
 
 from __future__ import annotations
@@ -51,6 +53,8 @@ def test_the_plant_is_the_realistic_one() -> None:
         assert j.coulomb >= COULOMB and j.coulomb_smoothing is None   # the exact sign
         assert j.viscous >= VISCOUS and j.armature > 0
     assert spec.robot.torque_limits is not None
+    # the camera is calibrated (the model's; Li and Cheah take J_x as known), read with noise
+    assert sim.sensor_x is not None and sim.sensor_x.camera is None and sim.sensor_x.noise > 0
     # the model 20 % off in mass: plant links / model links (1.92 / 1.6, 0.96 / 0.8)
     model_mass = yaml.safe_load(SPEC.read_text())["robot"]["links"]
     plant_mass = yaml.safe_load(SPEC.read_text())["simulation"]["plant"]["links"]
@@ -90,11 +94,13 @@ def test_reaches_the_view_and_heads_through_the_occlusion() -> None:
     t_vis = r.t[np.argmax(visible)]
     # outside the view at the start, in it within 0.5 s on Cartesian feedback (measured 0.143 s)
     assert not visible[0] and t_vis < 0.5
-    # then hidden by the occlusion (measured from 0.749 s), heading down in the image: the
-    # vertical image coordinate falls from 2.64 V towards the circle (top 1.25 V)
-    assert not visible[-1]
+    # then hidden by the occlusion, and out of it below by 2.5 s (measured 2.327 s), heading
+    # down in the image: the vertical image coordinate falls from 2.64 V to below the
+    # occlusion's bottom (1.55 V) towards the circle (top 1.25 V)
+    hidden = np.flatnonzero(visible[:-1] & ~visible[1:])
+    assert hidden.size and np.all(visible[r.t >= 2.4])
     y = D["x"][:, 1]
-    assert y[0] > 2.5 and y[-1] < 1.95
+    assert y[0] > 2.5 and y[-1] < 1.55
     # the image distance to the circle's centre keeps shrinking, second by second
     d = np.linalg.norm(D["x"] - np.array([-0.22, 0.55]), axis=1)
     marks = d[np.searchsorted(r.t, [0.0, 0.5, 1.0, 1.5, 2.0, 2.5 - 1e-9])]
@@ -106,10 +112,41 @@ def test_torque_inside_the_limits_above_the_friction() -> None:
     limits = np.asarray(model.spec.robot.torque_limits)
     tau = np.abs(r.tau)
     assert r.metrics["torque_saturated_samples"] == 0
-    assert tau.max() < limits.min()          # measured 7.1 N m at t = 0 in these 2.5 s; 17.8 N m at 5.0 s
+    assert tau.max() < limits.min()          # measured 14.0 N m at t = 0 (60 s: the same peak)
     # while it creeps through the occlusion the motors hold about the Coulomb friction
     late = r.t >= 2.0
     assert np.all(tau[late].max(axis=0) > 0.8 * COULOMB)
+
+
+def _least_det_B_below_the_occlusion(spec: dict, tmp_path: Path) -> float:
+    """Least det(I - J_x^+ A J_x) = det(I - A) (J_x square, Eq. 53) over a period of the circle,
+    where the arm leaves the occlusion (x = 0.1..0.35 V, y = 1.2..1.5 V) and w is in its band."""
+    path = tmp_path / f"{spec['name']}.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    model = build(load_spec(path))
+    desired, weight = model.functions["desired"], model.functions["weight"]
+    least = np.inf
+    for x1 in np.linspace(0.1, 0.35, 6):
+        for x2 in np.linspace(1.2, 1.5, 31):
+            if not 0.0 < float(weight([x1, x2])[0]) < 1.0:
+                continue
+            for t in np.linspace(0.0, 2 * np.pi / 0.4, 48, endpoint=False):
+                A = np.asarray(desired([x1, x2], t)[2])
+                least = min(least, float(np.linalg.det(np.eye(2) - A)))
+    return least
+
+
+def test_eq_53_invertible_where_the_arm_leaves_the_occlusion(tmp_path: Path) -> None:
+    """With the task region's upper side 0.25 V above the circle the matrix of (53) keeps
+    det > 0 in the weight band below the occlusion at every phase of x_v (measured 0.42); with
+    the printed side (2.25 V, paper_5_2_field_of_view.yaml) it falls below 0 there, where a run
+    that crosses the band while x_v points down diverges (README "Realistic plant, Sec. 5.2")."""
+    spec = yaml.safe_load(SPEC.read_text())
+    assert _least_det_B_below_the_occlusion(spec, tmp_path) > 0.3
+    spec["name"] = "printed_side"
+    spec["regions"]["desired"]["task"]["upper"] = yaml.safe_load(PAPER.read_text())[
+        "regions"]["desired"]["task"]["upper"]
+    assert _least_det_B_below_the_occlusion(spec, tmp_path) < 0.0
 
 
 def test_the_paper_5_2_law_creeps_on_this_plant(tmp_path: Path) -> None:
