@@ -248,7 +248,7 @@ lint:
       reason: at 5 V/m the image circle lies outside the box, so the r-feedback never switches off where w > 0
     - condition: det_B
       where: "*"
-      reason: the circle passes within 0.25 V of the occlusion, so the weight bands are steep; where the arm leaves the occlusion det_B >= 0.42 at every phase (x_b1v = 1.5 V), the band falls below 0 only at its ends and the view's where the arm does not pass (the run: det_B 1 to 1.64)
+      reason: the circle passes within 0.25 V of the occlusion, so the weight bands are steep; where the arm leaves the occlusion det_B >= 0.42 at every phase (x_b1v = 1.5 V), the band falls below 0 only at its ends and the view's where the arm does not pass (det_B 1 to 1.64 along the run)
     - condition: conditioning_x
       where: "*"
       reason: r = p has no region around q2 = 0, pi, so J_x is singular at the edge of reach inside the view (w = 0 there)

@@ -96,11 +96,13 @@ def test_reaches_the_view_and_heads_through_the_occlusion() -> None:
     assert not visible[0] and t_vis < 0.5
     # then hidden by the occlusion, and out of it below by 2.5 s (measured 2.327 s), heading
     # down in the image: the vertical image coordinate falls from 2.64 V to below the
-    # occlusion's bottom (1.55 V) towards the circle (top 1.25 V)
+    # occlusion (the ellipse of centre (-0.22, 1.75) V, semi-axes (1.12, 0.2) V) towards the
+    # circle (top 1.25 V)
     hidden = np.flatnonzero(visible[:-1] & ~visible[1:])
     assert hidden.size and np.all(visible[r.t >= 2.4])
-    y = D["x"][:, 1]
-    assert y[0] > 2.5 and y[-1] < 1.55
+    x_end, y = D["x"][-1], D["x"][:, 1]
+    assert y[0] > 2.5 and y[-1] < 1.75
+    assert ((x_end[0] + 0.22) / 1.12) ** 2 + ((x_end[1] - 1.75) / 0.2) ** 2 > 1.0
     # the image distance to the circle's centre keeps shrinking, second by second
     d = np.linalg.norm(D["x"] - np.array([-0.22, 0.55]), axis=1)
     marks = d[np.searchsorted(r.t, [0.0, 0.5, 1.0, 1.5, 2.0, 2.5 - 1e-9])]
