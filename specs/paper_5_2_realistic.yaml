@@ -11,9 +11,10 @@
 # that flow falls ~150x from the start to the occlusion (h^3 u, Eq. (15)); through the occlusion only
 # P_R carries the arm (Eq. (40) is flat inside it). Leaving the occlusion the arm crosses the weight
 # band of (A.3), where the matrix I - J_x^+ A J_x inverted in Eq. (53) has det = 1 - dw/dx . u
-# (Eqs. 50-51): with the task region's upper side 2.25 V it is negative in that band for half of the
-# circle's phases, and a run that leaves the occlusion at such a phase diverges (measured: the
-# earlier gains with the calibrated camera, and the generated example loop with k_T1 = 2). The
+# (Eqs. 50-51): with the task region's upper side 2.25 V it is negative over most of that band
+# while x_v points down (the circle's lower half), and a run that leaves the occlusion then
+# diverges (measured: the earlier gains with the calibrated camera; k_T1 = 2 on regfb's plant
+# without sensor effects, the generated example loop's). The
 # upper side 1.5 V keeps it >= 0.42 where the arm leaves the occlusion for every phase (below).
 # The camera is the model's (calibrated): the paper takes J_x as known (simulation.sensors below).
 name: paper_5_2_realistic
@@ -221,10 +222,11 @@ simulation:
       noise: 0.001
       seed: 1
   checks:                      # regfb simulate exits 1 if a bound is exceeded
-    # the 5 mV target (1 mm at 5 V/m) of paper_5_2_field_of_view.yaml; measured MMM mV (MuJoCo,
+    # the 5 mV target (1 mm at 5 V/m) of paper_5_2_field_of_view.yaml; measured 2.80 mV (MuJoCo,
     # 60 s, README "Realistic plant, Sec. 5.2")
     tracking_error_max_last_period: 0.005   # V
-    # measured JJJ N m (peak |tau| PPP N m at the start, limit 20, none saturated)
+    # measured 3.40 N m where the arm comes onto the circle (peak |tau| 14.0 N m at the start, limit
+    # 20 N m, none saturated; README robustness table: three plant variants exceed it)
     torque_max_jump: 5.0                    # N m
   rate_hz: 1000
   mode: sampled
