@@ -132,14 +132,16 @@ def _parser() -> argparse.ArgumentParser:
 
     add_tune_parser(sub)
 
-    mt = sub.add_parser("measure-target", help="instructions per step on the emulated "
-                        "Cortex-M4 (golden vectors and closed loop, double and float), "
-                        "recorded in the generated folder's manifest.json")
+    mt = sub.add_parser("measure-target", help="Cortex-M4 code size and stack, and instructions "
+                        "per step on the emulated Cortex-M4 (golden vectors and closed loop, "
+                        "double and float), recorded in the generated folder's manifest.json")
     mt.add_argument("specs", nargs="+", metavar="SPEC")
     mt.add_argument("--duration", type=float, metavar="S",
                     help="closed-loop window [s] (default 0.5)")
     mt.add_argument("-o", "--output", metavar="DIR", help="generated folder (one spec) or "
                     "parent folder; default generated/<spec name>")
+    mt.add_argument("--sizes-only", action="store_true", help="only the code size and stack "
+                    "(cross compiles, no QEMU run)")
 
     v = sub.add_parser("verify", help="generated code vs symbolic model, Jacobians vs finite differences")
     v.add_argument("spec", metavar="SPEC")
@@ -487,7 +489,8 @@ def _simulate_on_target(model: Model, args: argparse.Namespace, mode: str, engin
 
 
 def _cmd_measure_target(args: argparse.Namespace) -> int:
-    """``measure-target``: :func:`regfb_codegen.run.target_cost.measure_target` per spec, written
+    """``measure-target``: :func:`regfb_codegen.run.target_cost.measure_sizes` and (unless
+    ``--sizes-only``) :func:`regfb_codegen.run.target_cost.measure_target` per spec, written
     into the generated folder's manifest (refused when the folder is stale)."""
     from regfb_codegen.emit import codegen
     from regfb_codegen.run import target_cost
@@ -501,6 +504,12 @@ def _cmd_measure_target(args: argparse.Namespace) -> int:
                else Path(args.output or "generated") / m.name)
         if codegen.check(m, out):
             raise SpecError(f"{out} is not up to date: run 'regfb generate {m.spec.file}' first")
+        sizes = target_cost.measure_sizes(out, str(m.spec.codegen.prefix))
+        target_cost.record_in_manifest(out, sizes, key="cortex_m4")
+        print(f"{m.name}: Cortex-M4 .text double / float {sizes['double']['text']:,} / "
+              f"{sizes['float']['text']:,} B; {out / 'manifest.json'}: cortex_m4 recorded")
+        if args.sizes_only:
+            continue
         rec = target_cost.measure_target(m, duration, log=lambda s: print(s, file=sys.stderr))
         target_cost.record_in_manifest(out, rec)
         for prec in ("double", "float"):

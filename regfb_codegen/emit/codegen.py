@@ -44,12 +44,11 @@ import os
 from pathlib import Path
 from typing import Any
 
-from regfb_codegen.emit import firmware_report
 from regfb_codegen.emit.context import RenderContext
 from regfb_codegen.emit.functions import prepare_function
 from regfb_codegen.emit.manifest import finalise
 from regfb_codegen.emit.output import IGNORED_DIRS, differences, validate_output, write_files
-from regfb_codegen.emit.registry import folder_files, render_writer
+from regfb_codegen.emit.registry import folder_files
 from regfb_codegen.emit.text import generator_version, template_env
 
 __all__ = [
@@ -88,14 +87,7 @@ def render(model: Any) -> dict[str, bytes]:
         that are not identifiers, ...).
     """
     ctx = RenderContext(model)
-    if ctx.is_regfb_model:
-        # the Cortex-M4 compiles of the core (manifest.json's size and stack figures) run in
-        # the background while the other writers render (firmware_report.prefetch_core)
-        firmware_report.prefetch_core(render_writer(ctx, "c_core"), ctx.prefix)
-    try:
-        return finalise(ctx, folder_files(ctx))
-    finally:
-        firmware_report.discard_prefetch()
+    return finalise(ctx, folder_files(ctx))
 
 
 def default_output_dir(model: Any) -> Path:

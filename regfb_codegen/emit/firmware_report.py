@@ -15,7 +15,9 @@ For the Cortex-M4 build (``templates/cortex_m4/``: startup code and linker scrip
   :func:`parse_stack_high_water`) is the figure that includes them;
 * :func:`double_math_symbols` -- double-precision helpers and libm calls an object file
   needs (``nm -u``): a single-precision build must need none;
-* :func:`qemu_command` / :func:`run_qemu` -- the emulator command line, with a time-out.
+* :func:`qemu_command` / :func:`run_qemu` -- the emulator command line, with a time-out;
+* :func:`measure_controller` -- sizes and worst stack of a generated controller, double and
+  float: the ``cortex_m4`` record of ``manifest.json``, written by ``regfb measure-target``.
 
 The tools are ``$CROSS``-prefixed (default ``arm-none-eabi-``) and ``$QEMU`` (default
 ``qemu-system-arm``); :func:`require_tools` fails with the Debian packages to install.
@@ -43,13 +45,12 @@ __all__ = [
     "FAULT_EXIT_CODE",
     "FirmwareToolError",
     "cross_tool",
-    "discard_prefetch",
     "double_math_symbols",
+    "measure_controller",
     "parse_callgraph",
     "parse_size",
     "parse_stack_high_water",
     "parse_stack_usage",
-    "prefetch_core",
     "qemu_command",
     "require_tools",
     "run_qemu",
@@ -378,126 +379,11 @@ CM4_MEASURE_FLAGS = (
 )
 
 
-def _cache_dir() -> str | None:
-    """Folder of cached measurements: ``$REGFB_CACHE_DIR``, else ``$XDG_CACHE_HOME/regfb`` or
-    ``~/.cache/regfb``; ``None`` when ``REGFB_NO_CACHE`` is set."""
-    if os.environ.get("REGFB_NO_CACHE"):
-        return None
-    root = os.environ.get("REGFB_CACHE_DIR") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"),
-        "regfb")
-    return os.path.join(root, "cm4")
-
-
 _PRECISIONS = ("double", "float")
 
 
 def _precision_flags(prefix: str, precision: str) -> list[str]:
     return [] if precision == "double" else [f"-D{prefix.upper()}_SINGLE_PRECISION"]
-
-
-def _core_key(version: str, prefix: str, files: dict[str, bytes]) -> str:
-    """SHA-256 of what the Cortex-M4 objects of ``<prefix>_core.c`` depend on: the cross
-    compiler, the flags, the prefix and the core's source and header (it includes no other)."""
-    import hashlib
-
-    h = hashlib.sha256()
-    for part in (version, " ".join(CM4_MEASURE_FLAGS), prefix):
-        h.update(part.encode() + b"\0")
-    for name in (f"{prefix}_core.c", f"{prefix}_core.h"):
-        h.update(name.encode() + b"\0" + files.get(name, b"") + b"\0")
-    return h.hexdigest()
-
-
-class _CorePrefetch:
-    """The double and float Cortex-M4 compiles of ``<prefix>_core.c``, started in the background
-    by :func:`prefetch_core` while the rest of the folder renders."""
-
-    def __init__(self, key: str, folder: str, procs: dict[str, subprocess.Popen[bytes]],
-                 objects: dict[str, str], commands: dict[str, list[str]]) -> None:
-        self.key, self.folder, self.procs = key, folder, procs
-        self.objects, self.commands = objects, commands
-
-    def wait(self, precision: str) -> str:
-        """The object file of *precision* once compiled; :class:`FirmwareToolError` if its
-        compile failed."""
-        proc = self.procs[precision]
-        _out, err = proc.communicate()
-        if proc.returncode != 0:
-            raise FirmwareToolError(f"{' '.join(self.commands[precision])} failed "
-                                    f"({proc.returncode}): {err.decode(errors='replace')}")
-        return self.objects[precision]
-
-    def discard(self) -> None:
-        for proc in self.procs.values():
-            if proc.poll() is None:
-                proc.kill()
-            proc.communicate()
-        shutil.rmtree(self.folder, ignore_errors=True)
-
-
-_PREFETCH: dict[str, _CorePrefetch] = {}
-
-
-def prefetch_core(files: dict[str, bytes], prefix: str) -> None:
-    """Start the Cortex-M4 compiles of ``<prefix>_core.c`` (double and float, the largest part
-    of :func:`measure_controller`'s work) in the background, as two processes.
-
-    :func:`regfb_codegen.emit.codegen.render` calls it as soon as the core is rendered, so that
-    the cross compiles run while the rest of the folder renders (golden vectors, Python
-    modules); :func:`measure_controller` then uses their objects instead of compiling the core
-    again. The objects are those of the same command (flags, file names, folder layout), so
-    the measured figures are unchanged. Nothing is started when the tools are missing, or when
-    the cache (:func:`_cache_dir`) already holds a measurement of this core (a regeneration of
-    unchanged sources compiles nothing). :func:`discard_prefetch` stops what was not used.
-
-    Parameters
-    ----------
-    files : dict of str to bytes
-        At least ``<prefix>_core.c`` and ``<prefix>_core.h``.
-    prefix : str
-        ``codegen.prefix``.
-    """
-    import tempfile
-
-    gcc = cross_tool("gcc")
-    src = f"{prefix}_core.c"
-    if src not in files or shutil.which(gcc) is None:
-        return
-    try:
-        key = _core_key(_run([gcc, "--version"]), prefix, files)
-    except FirmwareToolError:
-        return
-    folder = _cache_dir()
-    if key in _PREFETCH or (folder and os.path.exists(os.path.join(folder, f"core-{key}"))):
-        return
-    tmp = tempfile.mkdtemp(prefix="regfb-cm4-")
-    for name in (src, f"{prefix}_core.h"):
-        if name in files:
-            with open(os.path.join(tmp, name), "wb") as fh:
-                fh.write(files[name])
-    procs: dict[str, subprocess.Popen[bytes]] = {}
-    objects: dict[str, str] = {}
-    commands: dict[str, list[str]] = {}
-    try:
-        for precision in _PRECISIONS:
-            os.makedirs(os.path.join(tmp, precision))
-            objects[precision] = os.path.join(tmp, precision, src[:-2] + ".o")
-            commands[precision] = [gcc, *CM4_MEASURE_FLAGS, *_precision_flags(prefix, precision),
-                                   "-I", tmp, "-c", os.path.join(tmp, src),
-                                   "-o", objects[precision]]
-            procs[precision] = subprocess.Popen(commands[precision], stdout=subprocess.PIPE,
-                                                stderr=subprocess.PIPE, stdin=subprocess.DEVNULL)
-    except OSError:
-        _CorePrefetch(key, tmp, procs, objects, commands).discard()
-        return
-    _PREFETCH[key] = _CorePrefetch(key, tmp, procs, objects, commands)
-
-
-def discard_prefetch() -> None:
-    """Stop and remove every background compile of :func:`prefetch_core` not used (yet)."""
-    while _PREFETCH:
-        _PREFETCH.popitem()[1].discard()
 
 
 def measure_controller(files: dict[str, bytes], prefix: str) -> dict[str, object]:
@@ -506,71 +392,33 @@ def measure_controller(files: dict[str, bytes], prefix: str) -> dict[str, object
     ``<prefix>_step`` and ``<prefix>_controller`` (frames along the deepest call chain, from
     ``-fcallgraph-info``; library callees such as ``sinf`` are not included).
 
-    The result is a function of the C sources, the flags and the cross compiler only, so it is
-    cached (see :func:`_cache_dir`) under the SHA-256 of those: a regeneration or
-    ``regfb generate --check`` of unchanged sources does not cross-compile again.
+    ``regfb measure-target`` runs it (:func:`regfb_codegen.run.target_cost.measure_sizes`), not
+    ``regfb generate``: the figures are a function of the C sources, the flags and the cross
+    compiler, recorded in ``manifest.json`` as ``cortex_m4`` with the digest of the sources
+    (:mod:`regfb_codegen.emit.provenance`).
 
-    Returns ``{"measured": False, "reason": ...}`` when arm-none-eabi-gcc is not installed.
+    Parameters
+    ----------
+    files : dict of str to bytes
+        The folder's files; the top-level ``.c`` and ``.h`` files are used.
+    prefix : str
+        ``codegen.prefix``.
+
+    Returns
+    -------
+    dict
+        ``measured`` (True), ``flags``, ``compiler`` and per precision (``double``, ``float``)
+        ``text``, ``data``, ``bss`` (bytes, summed over the three objects) and ``stack``.
+
+    Raises
+    ------
+    FirmwareToolError
+        The cross compiler or ``size`` is missing, or does not compile for Cortex-M4.
+    GenerationError
+        The sources do not cross-compile.
     """
-    import hashlib
-    import json
-    import shutil
-
-    gcc = cross_tool("gcc")
-    if shutil.which(gcc) is None or shutil.which(cross_tool("size")) is None:
-        return {"measured": False, "reason": f"{gcc} not installed"}
-    version = _run([gcc, "--version"])
-    h = hashlib.sha256()
-    for part in (version, " ".join(CM4_MEASURE_FLAGS), prefix):
-        h.update(part.encode() + b"\0")
-    for name in sorted(files):
-        if "/" not in name and name.endswith((".c", ".h")):
-            h.update(name.encode() + b"\0" + files[name] + b"\0")
-    folder = _cache_dir()
-    path = os.path.join(folder, h.hexdigest() + ".json") if folder else None
-    if path and os.path.exists(path):
-        try:
-            with open(path, encoding="utf-8") as fh:
-                cached = json.load(fh)
-            if isinstance(cached, dict) and cached.get("measured"):
-                _mark_core_measured(folder, _core_key(version, prefix, files))
-                return cached
-        except (OSError, ValueError):
-            pass
-    key = _core_key(version, prefix, files)
-    prefetched = _PREFETCH.pop(key, None)
-    try:
-        out = _measure_controller(files, prefix, gcc, prefetched)
-    finally:
-        if prefetched is not None:
-            prefetched.discard()
-    if path:
-        try:
-            os.makedirs(folder, exist_ok=True)  # type: ignore[arg-type]
-            tmp = f"{path}.{os.getpid()}.tmp"
-            with open(tmp, "w", encoding="utf-8") as fh:
-                json.dump(out, fh)
-            os.replace(tmp, path)
-        except OSError:
-            pass
-        _mark_core_measured(folder, key)
-    return out
-
-
-def _mark_core_measured(folder: str | None, key: str) -> None:
-    """Note in the cache that the core of *key* is measured: :func:`prefetch_core` then starts
-    no background compile of it (and discards the prefetched ones on a cache hit)."""
-    if not folder:
-        return
-    try:
-        for name, prefetched in list(_PREFETCH.items()):
-            if name == key:
-                _PREFETCH.pop(name)
-                prefetched.discard()
-        with open(os.path.join(folder, f"core-{key}"), "w", encoding="ascii"):
-            pass
-    except OSError:
-        pass
+    require_tools(("gcc", "size"), qemu=False)
+    return _measure_controller(files, prefix, cross_tool("gcc"))
 
 
 def _probe_compiler(gcc: str, folder: str) -> None:
@@ -597,8 +445,7 @@ def _probe_compiler(gcc: str, folder: str) -> None:
                 pass
 
 
-def _measure_controller(files: dict[str, bytes], prefix: str, gcc: str,
-                        prefetched: _CorePrefetch | None = None) -> dict[str, object]:
+def _measure_controller(files: dict[str, bytes], prefix: str, gcc: str) -> dict[str, object]:
     import tempfile
     from concurrent.futures import ThreadPoolExecutor
 
@@ -619,9 +466,6 @@ def _measure_controller(files: dict[str, bytes], prefix: str, gcc: str,
             os.makedirs(sub)
             objects[precision] = []
             for src in sources:
-                if prefetched is not None and src == f"{prefix}_core.c":
-                    objects[precision].append(precision)  # replaced by the prefetched object
-                    continue
                 obj = os.path.join(sub, src[:-2] + ".o")
                 jobs.append([gcc, *CM4_MEASURE_FLAGS, *extra, "-I", tmp,
                              "-c", os.path.join(tmp, src), "-o", obj])
@@ -630,10 +474,6 @@ def _measure_controller(files: dict[str, bytes], prefix: str, gcc: str,
         try:
             with ThreadPoolExecutor(max_workers=max(1, min(len(jobs), os.cpu_count() or 1))) as ex:
                 list(ex.map(_run, jobs))
-            if prefetched is not None:
-                for precision, _ in precisions:
-                    objects[precision] = [prefetched.wait(o) if o == precision else o
-                                          for o in objects[precision]]
         except FirmwareToolError as exc:  # the compiler works (probed): the sources are at fault
             raise GenerationError(f"the generated C does not cross-compile for Cortex-M4: {exc}") \
                 from exc

@@ -21,6 +21,12 @@ also names the toolchain (cross compiler, QEMU) and ``sources_sha256``
 generate`` keeps a record whose sources are unchanged. The counts are not compared by
 ``--check`` (a toolchain measurement).
 
+:func:`measure_sizes` gives the manifest's ``cortex_m4`` record: the code size and stack of the
+controller's own objects cross-compiled for Cortex-M4, double and float
+(:func:`regfb_codegen.emit.firmware_report.measure_controller`), with the ``sources_sha256`` of
+the top-level C sources (:func:`regfb_codegen.emit.provenance.size_sources_sha256`) under the
+same rules (kept by ``regfb generate`` while unchanged, never compared by ``--check``).
+
 The share of a control period is an **estimate**: worst count x :data:`CPI` cycles per
 instruction on a :data:`CLOCK_HZ` Cortex-M4F (README, "Firmware in the loop").
 """
@@ -39,8 +45,8 @@ import numpy as np
 
 from regfb_codegen.errors import ToolError
 
-__all__ = ["measure_target", "golden_counts", "record_in_manifest", "CPI", "CLOCK_HZ",
-           "DURATION"]
+__all__ = ["measure_target", "measure_sizes", "golden_counts", "record_in_manifest", "CPI",
+           "CLOCK_HZ", "DURATION"]
 
 #: Cycles per instruction of the share estimate (single-cycle ALU/FPU, 2-cycle loads, branch
 #: refills and flash wait states behind an accelerator: an assumption, not a measurement).
@@ -170,9 +176,49 @@ def measure_target(model: Any, duration: float = DURATION, log: Any = None) -> d
     return record
 
 
-def record_in_manifest(folder: str | os.PathLike[str], record: dict[str, Any]) -> Path:
-    """Write ``record`` as ``cortex_m4_instructions`` into ``folder/manifest.json`` (atomic
-    replace; every other entry unchanged).
+def measure_sizes(folder: str | os.PathLike[str], prefix: str) -> dict[str, Any]:
+    """The ``cortex_m4`` record (code size and stack, double and float) of the generated
+    ``folder``: :func:`regfb_codegen.emit.firmware_report.measure_controller` on the top-level
+    C files its manifest lists, with their ``sources_sha256``.
+
+    Raises
+    ------
+    ToolError
+        No regfb manifest in ``folder``, a listed source missing, or the cross tools missing.
+    """
+    import hashlib
+
+    from regfb_codegen.emit.firmware_report import measure_controller
+    from regfb_codegen.emit.provenance import size_sources_sha256
+
+    listing = _read_manifest(Path(folder) / "manifest.json").get("files")
+    names = sorted(n for n in (listing if isinstance(listing, dict) else {})
+                   if "/" not in n and n.endswith((".c", ".h")))
+    try:
+        files = {n: (Path(folder) / n).read_bytes() for n in names}
+    except OSError as e:
+        raise ToolError(f"{folder}: cannot read a generated source ({e})") from None
+    record = measure_controller(files, prefix)
+    record["sources_sha256"] = size_sources_sha256(
+        {n: {"sha256": hashlib.sha256(data).hexdigest()} for n, data in files.items()})
+    return record
+
+
+def _read_manifest(path: Path) -> dict[str, Any]:
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as e:
+        raise ToolError(f"{path}: cannot read the manifest ({e})") from None
+    if not isinstance(manifest, dict) or manifest.get("generator") != "regfb_codegen":
+        raise ToolError(f"{path}: not a manifest written by regfb")
+    return manifest
+
+
+def record_in_manifest(folder: str | os.PathLike[str], record: dict[str, Any],
+                       key: str = "cortex_m4_instructions") -> Path:
+    """Write ``record`` as ``key`` (``cortex_m4_instructions``, or ``cortex_m4`` for
+    :func:`measure_sizes`) into ``folder/manifest.json`` (atomic replace; every other entry
+    unchanged).
 
     Raises
     ------
@@ -180,19 +226,14 @@ def record_in_manifest(folder: str | os.PathLike[str], record: dict[str, Any]) -
         No regfb manifest in ``folder``, or its sources are not the ones measured (the folder is
         stale: ``regfb generate`` first).
     """
-    from regfb_codegen.emit.provenance import TARGET_KEY, dump_manifest, target_record_valid
+    from regfb_codegen.emit.provenance import dump_manifest, record_valid
 
     path = Path(folder) / "manifest.json"
-    try:
-        manifest = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as e:
-        raise ToolError(f"{path}: cannot read the manifest ({e})") from None
-    if not isinstance(manifest, dict) or manifest.get("generator") != "regfb_codegen":
-        raise ToolError(f"{path}: not a manifest written by regfb")
-    if not target_record_valid(record, manifest.get("files")):
+    manifest = _read_manifest(path)
+    if not record_valid(key, record, manifest.get("files")):
         raise ToolError(f"{path}: the folder's sources are not the ones measured; run 'regfb "
                         "generate' on the spec first")
-    manifest[TARGET_KEY] = record
+    manifest[key] = record
     fd, tmp = tempfile.mkstemp(prefix=".manifest-", dir=path.parent)
     with os.fdopen(fd, "wb") as fh:
         fh.write(dump_manifest(manifest))

@@ -47,12 +47,9 @@
     Wall time of spec file -> :func:`~regfb_codegen.load_spec` -> :func:`~regfb_codegen.build`
     -> :func:`~regfb_codegen.emit.codegen.render` (every generated file, as ``regfb generate``) ->
     ``gcc -std=c99 -O2 -c <prefix>_core.c`` (the parts in ``generate_and_compile_breakdown_s``).
-    ``render_cm4_measurement`` is the part of the render spent in
-    :func:`regfb_codegen.emit.firmware_report.measure_controller` (Cortex-M4 cross compiles for the
-    size and stack figures of ``manifest.json``; its cache is off during the bench's render, so
-    the generation is a cold one); ``generate_and_compile_without_cm4_s`` is the total without
-    it (about what a regeneration of unchanged sources costs, the figures then come from the
-    cache).
+    The render runs no tool and reads no cache on disk (the Cortex-M4 size and stack figures are
+    measured by ``regfb measure-target``, not by ``regfb generate``), so every run is a cold
+    generation.
 ``generated_code_bytes``
     ``core_c``: size of ``<prefix>_core.c``; ``core_object_text``: ``.text`` of its object
     (``size -A``); ``controller_text``: the symbol ``<prefix>_core_controller`` (``nm -S``).

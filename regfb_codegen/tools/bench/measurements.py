@@ -3,7 +3,6 @@ are listed in :mod:`regfb_codegen.tools.bench`)."""
 
 from __future__ import annotations
 
-import contextlib
 import math
 import os
 import re
@@ -11,7 +10,7 @@ import shutil
 import statistics
 import tempfile
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -64,43 +63,6 @@ TARGETS: dict[str, list[tuple[str, float, str, str]]] = {
 }
 _DEFAULT_TARGETS = [("c_backend_30s_sampled_wall_s", 1.0, "max",
                      "30 s sampled simulation at 1 kHz, C backend, <= 1 s")]
-
-
-@contextlib.contextmanager
-def _timed_cm4_measurement() -> Iterator[list[float]]:
-    """Time :func:`regfb_codegen.emit.firmware_report.measure_controller` while
-    :func:`regfb_codegen.emit.codegen.render` runs it (the Cortex-M4 size and stack figures of
-    ``manifest.json``: cross compiles of the controller); yields the list of durations.
-
-    The measurement's cache is switched off meanwhile (``REGFB_NO_CACHE``): the bench times a
-    cold generation, whatever the cache holds (a regeneration of unchanged sources reads the
-    cached figures instead: about the time without the measurement). The cross compiles of the
-    core start in the background as soon as the core is rendered
-    (:func:`~regfb_codegen.emit.firmware_report.prefetch_core`), so the durations are the part
-    of the measurement the other writers did not hide: the wait in the manifest step."""
-    from regfb_codegen.emit import firmware_report
-
-    orig = firmware_report.measure_controller
-    spent: list[float] = []
-    no_cache = os.environ.get("REGFB_NO_CACHE")
-    os.environ["REGFB_NO_CACHE"] = "1"
-
-    def timed(*args: Any, **kwargs: Any) -> Any:
-        t0 = time.perf_counter()
-        try:
-            return orig(*args, **kwargs)
-        finally:
-            spent.append(time.perf_counter() - t0)
-
-    firmware_report.measure_controller = timed
-    try:
-        yield spent
-    finally:
-        firmware_report.measure_controller = orig
-        if no_cache is None:
-            os.environ.pop("REGFB_NO_CACHE", None)
-        else:
-            os.environ["REGFB_NO_CACHE"] = no_cache
 
 
 def _fast_call(module: Any, lib_path: Path, in_sizes: Sequence[int]) -> Callable[..., Any]:
@@ -297,8 +259,7 @@ def _generate_and_compile(spec_path: Path, quick: bool, scaling_only: bool, cc: 
     model = build(spec)
     check_model_size(model)  # the operation cap of regfb_codegen.core.limits, before any compile
     t2 = time.perf_counter()
-    with _timed_cm4_measurement() as cm4_s:
-        files = codegen.render(model)
+    files = codegen.render(model)  # as regfb generate: no cross compile, no cache
     t3 = time.perf_counter()
     prefix = str(spec.codegen.prefix)
     for name, data in files.items():
@@ -311,8 +272,7 @@ def _generate_and_compile(spec_path: Path, quick: bool, scaling_only: bool, cc: 
     res["generate_and_compile_s"] = t5 - t0
     res["generate_and_compile_breakdown_s"] = {
         "load_spec": t1 - t0, "build": t2 - t1, "render": t3 - t2, "write": t4 - t3,
-        "compile_core_object": t5 - t4, "render_cm4_measurement": sum(cm4_s)}
-    res["generate_and_compile_without_cm4_s"] = t5 - t0 - sum(cm4_s)
+        "compile_core_object": t5 - t4}
     res["name"] = model.name
     res["dimensions"] = {"n": model.n, "nx": model.nx, "nr": model.nr, "m": model.m,
                          "p": model.p}

@@ -69,7 +69,6 @@ _SCALING_COLUMNS = (
     ("C step ns", "c_step_ns"), ("core .c bytes", "core_c"),
     ("core .text bytes", "core_object_text"), ("controller .text bytes", "controller_text"),
     ("generate + compile s", "generate_and_compile_s"),
-    ("without CM4 size s", "generate_and_compile_without_cm4_s"),
 )
 
 
@@ -89,7 +88,6 @@ def scaling_rows(results: Any) -> list[dict[str, Any]]:
             **{k: r["generated_code_bytes"][k]
                for k in ("core_c", "core_object_text", "controller_text")},
             "generate_and_compile_s": r["generate_and_compile_s"],
-            "generate_and_compile_without_cm4_s": r.get("generate_and_compile_without_cm4_s"),
         })
     return sorted(rows, key=lambda row: (row["n"], row["nx"], row["m"], row["spec"]))
 
@@ -123,7 +121,7 @@ def summary_lines(result: dict[str, Any]) -> list[str]:
     keys = ["c_step_ns", "c_python_binding_step_ns", "python_generated_step_ns",
             "casadi_function_step_ns", "casadi_buffer_step_ns", "numpy_reference_step_ns",
             "callgrind_instructions_per_step", "casadi_operation_count",
-            "generate_and_compile_s", "generate_and_compile_without_cm4_s",
+            "generate_and_compile_s",
             "c_backend_30s_sampled_wall_s", "lint_wall_s"]
     for name, r in result["specs"].items():
         lines.append(f"{name}:")
