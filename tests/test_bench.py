@@ -30,7 +30,7 @@ SPEC = ROOT / "specs" / "paper_5_1_singularity.yaml"
 
 TIMES = ("c_step_ns", "c_python_binding_step_ns", "python_generated_step_ns",
          "casadi_function_step_ns", "casadi_buffer_step_ns", "numpy_reference_step_ns",
-         "generate_and_compile_s", "generate_and_compile_without_cm4_s")
+         "generate_and_compile_s")
 COUNTS = ("callgrind_instructions_per_step", "casadi_operation_count")
 
 
@@ -71,10 +71,9 @@ def test_every_key_present_and_positive(result):
         "core_object_text"]
     for part in ("load_spec", "build", "render", "compile_core_object"):
         assert _positive(r["generate_and_compile_breakdown_s"][part])
-    cm4 = r["generate_and_compile_breakdown_s"]["render_cm4_measurement"]
-    assert 0 <= cm4 < r["generate_and_compile_breakdown_s"]["render"]
-    assert r["generate_and_compile_without_cm4_s"] == pytest.approx(
-        r["generate_and_compile_s"] - cm4)
+    # the parts add up to the total (the render runs no Cortex-M4 measurement any more)
+    assert sum(r["generate_and_compile_breakdown_s"].values()) == pytest.approx(
+        r["generate_and_compile_s"], rel=1e-6)
     assert set(r["sim_throughput"]) == {"symbolic", "python", "c", "c_python_loop"}
     assert all(_positive(v) for v in r["sim_throughput"].values())
     assert r["sim_rate_hz"] == 1000.0

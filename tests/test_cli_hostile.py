@@ -391,30 +391,34 @@ def test_subprocess_missing_c_compiler(tmp_path):
 
 
 def test_subprocess_cross_compiler_not_for_cortex_m4(tmp_path):
-    """``CROSS=`` makes ``gcc`` (the host compiler) the Cortex-M4 compiler of the manifest's
-    size measurement: refused with the tool named, exit 2, and nothing written."""
+    """``CROSS=`` makes ``gcc`` (the host compiler) the Cortex-M4 compiler of the size and
+    stack measurement of ``regfb measure-target``: refused with the tool named, exit 2, and the
+    manifest left as it was. ``regfb generate`` runs no cross compiler, so it does not care."""
     out = tmp_path / "gen"
-    p = _regfb("generate", str(SPEC), "-o", str(out), env={"CROSS": "", "REGFB_NO_CACHE": "1"})
+    p = _regfb("generate", str(SPEC), "-o", str(out), env={"CROSS": ""})
+    assert p.returncode == 0, p.stderr
+    before = (out / "manifest.json").read_bytes()
+    p = _regfb("measure-target", "--sizes-only", str(SPEC), "-o", str(out), env={"CROSS": ""})
     assert p.returncode == 2, p.stderr
     assert p.stderr.count("\n") == 1 and "Traceback" not in p.stderr
     assert "gcc (CROSS='') is not a working Cortex-M4 cross compiler" in p.stderr
     assert "unrecognized command-line option" in p.stderr and "set CROSS" in p.stderr
-    assert not out.exists()
+    assert (out / "manifest.json").read_bytes() == before
 
 
-def test_missing_cross_compiler_is_recorded_not_fatal(monkeypatch, tmp_path):
+def test_missing_cross_compiler_is_a_tool_error(monkeypatch, tmp_path):
     """A cross compiler that is not installed (``CROSS`` naming nothing, or a PATH without it)
-    is no error of ``generate``: the manifest records that the Cortex-M4 figures were not
-    measured (``make test-cortex-m4`` then names the packages to install)."""
+    is a tool error of the size measurement (``regfb measure-target`` exits 2 naming the
+    packages to install)."""
     from regfb_codegen.emit import firmware_report as fw
 
     monkeypatch.setenv("CROSS", "regfb-nonexistent-")
-    assert fw.measure_controller({}, "p") == {"measured": False,
-                                              "reason": "regfb-nonexistent-gcc not installed"}
+    with pytest.raises(fw.FirmwareToolError, match="missing Cortex-M4 tools: regfb-nonexistent-gcc"):
+        fw.measure_controller({}, "p")
     monkeypatch.delenv("CROSS")
     monkeypatch.setenv("PATH", str(tmp_path))  # an empty folder: no tool at all
-    assert fw.measure_controller({}, "p") == {"measured": False,
-                                              "reason": "arm-none-eabi-gcc not installed"}
+    with pytest.raises(fw.FirmwareToolError, match="apt-get install -y gcc-arm-none-eabi"):
+        fw.measure_controller({}, "p")
     with pytest.raises(fw.FirmwareToolError, match="missing Cortex-M4 tools: arm-none-eabi-gcc"):
         fw.require_tools()
     assert issubclass(fw.FirmwareToolError, ToolError)  # regfb exits 2 on it

@@ -169,8 +169,7 @@ def test_evaluate_returns_casadi_shapes(model51):
 # ------------------------------------------------------------------------- the manifest
 def _manifest(**over):
     base = {"generator": "regfb_codegen", "generator_version": "0.1.0", "files": {"a": 1},
-            "environment": {"numpy": "2.4.6"},
-            "cortex_m4": {"measured": True, "compiler": "12.2.1", "double": {"text": 100}}}
+            "environment": {"numpy": "2.4.6"}}
     base.update(over)
     return json.dumps(base, indent=2, sort_keys=True).encode()
 
@@ -179,17 +178,52 @@ def test_manifest_records_are_not_the_freshness_contract():
     new = _manifest()
     assert manifests_equivalent(new, new)
     assert manifests_equivalent(new, _manifest(environment={"numpy": "1.26.4", "scipy": "1"}))
-    # another cross compiler: its sizes are not compared
-    assert manifests_equivalent(new, _manifest(cortex_m4={"measured": True, "compiler": "13.3.1",
-                                                          "double": {"text": 96}}))
-    # no cross compiler here: not compared either
-    assert manifests_equivalent(_manifest(cortex_m4={"measured": False, "reason": "none"}), new)
-    # the same compiler and other numbers: stale
-    assert not manifests_equivalent(new, _manifest(cortex_m4={"measured": True, "compiler":
-                                                              "12.2.1", "double": {"text": 96}}))
     assert not manifests_equivalent(new, _manifest(files={"a": 2}))
     assert not manifests_equivalent(new, _manifest(generator_version="0.2.0"))
     assert not manifests_equivalent(new, b"{not json")
+
+
+def _listing():
+    return {"p.c": {"sha256": "1" * 64, "size": 3}, "p_core.h": {"sha256": "2" * 64, "size": 4},
+            "cortex_m4/fil_main.c": {"sha256": "3" * 64, "size": 5},
+            "Makefile": {"sha256": "4" * 64, "size": 6},
+            "test/p_vectors.h": {"sha256": "5" * 64, "size": 7},
+            "p.py": {"sha256": "6" * 64, "size": 8}}
+
+
+def test_size_figures_are_a_record_tied_to_the_top_level_c_sources():
+    """``cortex_m4`` (code size and stack, ``regfb measure-target``): its figures are never
+    compared (another cross compiler gives others), but it must have measured the sources just
+    rendered: the digest of the listing's top-level C sources and headers."""
+    from regfb_codegen.emit.provenance import carry_records, size_sources_sha256
+
+    files = _listing()
+    digest = hashlib.sha256("".join(
+        f"{p}\0{files[p]['sha256']}\n" for p in ("p.c", "p_core.h")).encode()).hexdigest()
+    assert size_sources_sha256(files) == digest
+    rec = {"measured": True, "compiler": "12.2.1", "sources_sha256": digest,
+           "double": {"text": 100}}
+    new = _manifest(files=files)
+    assert manifests_equivalent(new, _manifest(files=files, cortex_m4=rec))
+    # another cross compiler, other figures: not compared
+    other = dict(rec, compiler="13.3.1", double={"text": 96})
+    assert manifests_equivalent(new, _manifest(files=files, cortex_m4=other))
+    # the firmware program, the Makefile, the vectors, the Python module: not measured by it
+    for path in ("cortex_m4/fil_main.c", "Makefile", "test/p_vectors.h", "p.py"):
+        moved = dict(files, **{path: {"sha256": "9" * 64, "size": 1}})
+        assert manifests_equivalent(_manifest(files=moved), _manifest(files=moved, cortex_m4=rec))
+    # a changed C header, a record without digest (as regfb generate wrote before): stale
+    h = dict(files, **{"p_core.h": {"sha256": "8" * 64, "size": 4}})
+    assert not manifests_equivalent(_manifest(files=h), _manifest(files=h, cortex_m4=rec))
+    undigested = {k: v for k, v in rec.items() if k != "sources_sha256"}
+    assert not manifests_equivalent(new, _manifest(files=files, cortex_m4=undigested))
+    # regenerating keeps a valid record, drops a stale one, each record on its own
+    target = {"measured": True, "sources_sha256": "0" * 64}
+    kept = json.loads(carry_records(new, _manifest(files=files, cortex_m4=rec,
+                                                   cortex_m4_instructions=target)))
+    assert kept["cortex_m4"] == rec and "cortex_m4_instructions" not in kept
+    assert carry_records(_manifest(files=h), _manifest(files=files, cortex_m4=rec)) == \
+        _manifest(files=h)
 
 
 def test_target_counts_are_a_record_tied_to_the_sources():
@@ -241,14 +275,15 @@ def test_check_passes_with_another_environment_and_toolchain(tmp_path, model51):
     """A committed folder written on a machine with other package versions and another cross
     compiler is still fresh; a changed file is not."""
     from regfb_codegen.emit import codegen
+    from regfb_codegen.emit.provenance import size_sources_sha256
 
     out = codegen.generate(model51, tmp_path / "g")
     man = json.loads((out / "manifest.json").read_text())
     assert man["environment"]["numpy"] == np.__version__
     man["environment"] = {"numpy": "1.24.0", "scipy": "1.10.0", "python": "3.10.0"}
-    if man["cortex_m4"].get("measured"):
-        man["cortex_m4"]["compiler"] = "99.0.0"
-        man["cortex_m4"]["double"]["text"] += 4
+    assert "cortex_m4" not in man  # regfb generate measures nothing on the target
+    man["cortex_m4"] = {"measured": True, "compiler": "99.0.0", "double": {"text": 4},
+                        "sources_sha256": size_sources_sha256(man["files"])}
     (out / "manifest.json").write_text(json.dumps(man, indent=2, sort_keys=True) + "\n")
     assert codegen.check(model51, out) == []
     p = out / "regfb_p51.h"
@@ -257,10 +292,11 @@ def test_check_passes_with_another_environment_and_toolchain(tmp_path, model51):
 
 
 def test_regeneration_keeps_valid_target_counts(tmp_path, model51):
-    """``regfb generate`` over a folder keeps the instruction counts ``regfb measure-target``
-    recorded for the same sources; ``--check`` refuses counts of other sources."""
+    """``regfb generate`` over a folder keeps the instruction counts and the size figures
+    ``regfb measure-target`` recorded for the same sources; ``--check`` refuses those of other
+    sources."""
     from regfb_codegen.emit import codegen
-    from regfb_codegen.emit.provenance import target_sources_sha256
+    from regfb_codegen.emit.provenance import size_sources_sha256, target_sources_sha256
 
     out = codegen.generate(model51, tmp_path / "g")
     path = out / "manifest.json"
@@ -277,6 +313,19 @@ def test_regeneration_keeps_valid_target_counts(tmp_path, model51):
     assert codegen.check(model51, out) == ["changed: manifest.json"]
     codegen.generate(model51, out)  # a stale record is dropped
     assert "cortex_m4_instructions" not in json.loads(path.read_text())
+    # the same for the size and stack figures
+    man = json.loads(path.read_text())
+    sizes = {"measured": True, "sources_sha256": size_sources_sha256(man["files"]),
+             "float": {"text": 3}}
+    path.write_text(json.dumps(dict(man, cortex_m4=sizes), indent=2, sort_keys=True) + "\n")
+    assert codegen.check(model51, out) == []
+    codegen.generate(model51, out)
+    assert json.loads(path.read_text())["cortex_m4"] == sizes
+    stale = dict(sizes, sources_sha256="1" * 64)
+    path.write_text(json.dumps(dict(man, cortex_m4=stale), indent=2, sort_keys=True) + "\n")
+    assert codegen.check(model51, out) == ["changed: manifest.json"]
+    codegen.generate(model51, out)
+    assert "cortex_m4" not in json.loads(path.read_text())
 
 
 # ------------------------------------------------------------------------- the whole generator
