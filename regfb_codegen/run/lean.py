@@ -12,7 +12,8 @@ than 1e-3 relative, the error changing over seconds), the times of entry and exi
 
 Besides :func:`~regfb_codegen.run.results.compute_metrics` (computed on that grid) the metrics
 hold what a classification of the run needs: ``error_series`` (``|x - x_d|`` on the grid, with
-``error_t``), ``q_end``, ``qd_end``, ``det_B_end`` (min of det_B over the last :data:`TAIL`
+``error_t``), ``q_end``, ``qd_end``, ``q_tail`` and ``t_tail`` (the last :data:`TAIL` samples),
+``det_B_end`` (min of det_B over the last :data:`TAIL`
 samples), ``weight_band_end`` (some weight strictly between 0 and 1 there: the arm in a weight
 band of Eqs. 47, A.2-A.3), ``q_min``/``q_max`` over every sample (the joint ranges),
 ``torque_saturated_samples`` with ``robot.torque_limits``, ``success``, ``diverged``,
@@ -128,6 +129,7 @@ def lean_run(model: Any, backend: Any, q0: Any, *, duration: float, pi: Any = No
         with np.errstate(all="ignore"):
             err = np.linalg.norm(np.atleast_2d(diag["x"]).reshape(idx.size, -1)
                                  - np.atleast_2d(diag["x_d"]).reshape(idx.size, -1), axis=1)
+        metrics.update(q_tail=q[-TAIL:].copy(), t_tail=tt[-TAIL:].copy())
         metrics.update(error_t=tt[idx], error_series=err, q_end=q[-1].copy(),
                        qd_end=qd[-1].copy(), q_min=np.min(q, axis=0), q_max=np.max(q, axis=0))
         tail = idx >= tt.size - TAIL

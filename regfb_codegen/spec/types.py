@@ -652,6 +652,7 @@ LINT_CONDITIONS = (
     "task_inside_external",
     "camera_depth",
     "periodicity",
+    "sampled_loop",
 )
 
 

@@ -100,6 +100,15 @@ Conditions (finding ``condition`` names), each finding with a witness ``{q, x, t
     and not in the other (the pose has no feedback when the encoder reports it the other way,
     e.g. an expression written for the unwrapped angle); "warning": h differs by more than
     ``1e-9 (1 + |h|)`` without changing where r-feedback acts.
+``sampled_loop``
+    the sampled loop away from the goal: ``T rho(dq_r/dq)`` (T = 1 / ``simulation.rate_hz``, rho
+    the spectral radius of the Jacobian of q_r-dot (53) in q) at every joint sample and four
+    times of the period. The firmware holds ``tau_k`` over T and with it the predicted
+    ``qdd_r = (dq_r/dq) qd``: explicit Euler for the modes of ``qd = qd_r(q) + s``, stable only
+    for ``T |lambda| < 2`` with a linear q_r-dot and an exact model, and measured stricter
+    (:mod:`.conditions.sampled_loop`). Violation: ``T rho > sampled_rho_max`` (default 0.5); the
+    fix names the gain of the dominant term (a region's ``k_x`` or ``k_r``, ``alpha_x``,
+    ``alpha_r``) and the factor ``T rho / sampled_rho_max`` to lower it by (or the rate to raise).
 ``plateau``
     the uniform samples (t = 0) with ``|g| < plateau_rel * g_ref`` away from x_d, with the search
     end points on flat ground, split into connected pieces of the joint window: "warning" with

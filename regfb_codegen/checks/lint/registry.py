@@ -15,6 +15,7 @@ from regfb_codegen.checks.lint.conditions import (
     equilibria,
     overlap,
     periodicity,
+    sampled_loop,
     task_inside_external,
     task_region,
     weight_region,
@@ -34,4 +35,5 @@ CHECKS: tuple[Check, ...] = (
     task_inside_external.CHECK,
     camera_depth.CHECK,
     periodicity.CHECK,
+    sampled_loop.CHECK,
 )

@@ -60,7 +60,8 @@ def run_checks(model: Model, settings: LintSettings,
         "equilibrium_starts": ctx.stats.get("equilibrium_starts", 0),
         "g_ref": ctx.stats.get("g_ref"),
         "thresholds": {"cond_min": settings.cond_min, "det_margin": settings.det_margin,
-                       "overlap_min": settings.overlap_min, "plateau_rel": settings.plateau_rel},
+                       "overlap_min": settings.overlap_min, "plateau_rel": settings.plateau_rel,
+                       "sampled_rho_max": settings.sampled_rho_max},
         "timing_s": {k: round(v, 3) for k, v in timing.items()},
     }
     report = LintReport(ctx.spec.name, findings, sampling, elapsed)
@@ -81,6 +82,7 @@ def lint(
     plateau_rel: float = 1e-4,
     unstable_severity: str = "warning",
     waivers: bool = True,
+    sampled_rho_max: float = 0.5,
 ) -> LintReport:
     """Check the conditions of the global-convergence theorem on ``model``
     (:mod:`regfb_codegen.checks.lint`).
@@ -115,6 +117,8 @@ def lint(
     waivers : bool
         Apply the spec's ``lint.accept`` waivers (:mod:`regfb_codegen.checks.lint.waivers`);
         False reports every finding unwaived.
+    sampled_rho_max : float
+        Threshold of ``T rho(dq_r/dq)`` (``sampled_loop``; T = 1 / ``simulation.rate_hz``).
 
     Returns
     -------
@@ -131,5 +135,6 @@ def lint(
         samples=samples, seed=seed, q_range=q_range, t_samples=t_samples, cond_min=cond_min,
         det_margin=det_margin, overlap_min=overlap_min, equilibrium_starts=equilibrium_starts,
         plateau_rel=plateau_rel, unstable_severity=unstable_severity, waivers=waivers,
+        sampled_rho_max=sampled_rho_max,
     )
     return run_checks(model, settings)

@@ -44,6 +44,8 @@ class LintSettings:
         :data:`~regfb_codegen.checks.lint.report.SEVERITIES`.
     waivers : bool
         Apply the spec's ``lint.accept`` waivers to the report.
+    sampled_rho_max : float
+        Threshold of ``T rho(dq_r/dq)`` of the ``sampled_loop`` check (T the control period).
 
     Raises
     ------
@@ -62,6 +64,7 @@ class LintSettings:
     plateau_rel: float = 1e-4
     unstable_severity: str = "warning"
     waivers: bool = True
+    sampled_rho_max: float = 0.5
 
     def __post_init__(self) -> None:
         if self.unstable_severity not in SEVERITIES:

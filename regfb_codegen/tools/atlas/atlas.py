@@ -108,7 +108,8 @@ def _explain_table(model: Any, table: Any, findings: list[Any]) -> Any:
                     {"q_end": q_end[i] if q_end is not None else None,
                      "x_end": x_end[i] if x_end is not None else None,
                      "det_B_min": cols["det_B_min"][i], "det_B_end": cols["det_B_end"][i],
-                     "weight_band_end": cols["weight_band_end"][i]})
+                     "weight_band_end": cols["weight_band_end"][i],
+                     "rho_end": cols["rho_end"][i] if "rho_end" in cols else None})
         for k in out:
             out[k].append(e[k])
     for k, v in out.items():

@@ -9,8 +9,12 @@ is where the run ended:
   smallest determinant (the matrix inverted in Eq. 53 is singular or nearly so). A diverged run
   whose determinant stayed above the margin is not explained by it, even when it stopped inside
   a weight band (``weight_band_end``): a loop that blows up flies through the bands in its last
-  samples, so where it stops says nothing of why (on Sec. 5.1 most such runs are instabilities
-  of the sampled loop: the same starts converge in the continuous-time loop, README);
+  samples, so where it stops says nothing of why;
+* a diverged run whose determinant stayed above the margin, whose ``rho_end`` (the largest
+  ``T rho(dq_r/dq)`` at its start and its last samples before the stop, the measure of the
+  lint's ``sampled_loop``) exceeds the threshold of a ``sampled_loop`` violation: an instability
+  of the sampled loop there (on Sec. 5.1 the same starts converge in the continuous-time loop,
+  README);
 * ``stalled``, ``unsettled`` and ``converged_late``: the ``equilibrium`` (an unstable equilibrium,
   the saddle of Remark 5(iv)) or ``plateau`` (a flat band) finding whose witness is nearest to the
   run's end, in joint space (the difference of a continuous joint's angles wrapped into
@@ -32,7 +36,7 @@ import numpy as np
 __all__ = ["explain", "EXPLAINING"]
 
 #: Conditions of the lint that can explain a run that does not converge.
-EXPLAINING: tuple[str, ...] = ("det_B", "equilibrium", "plateau")
+EXPLAINING: tuple[str, ...] = ("det_B", "sampled_loop", "equilibrium", "plateau")
 
 
 def _qdist(a: np.ndarray, b: np.ndarray, continuous: tuple[bool, ...]) -> float:
@@ -84,7 +88,7 @@ def explain(model: Any, findings: list[Any], outcome: str, row: dict[str, Any], 
     outcome : str
         The run's class (:mod:`regfb_codegen.tools.atlas.classify`).
     row : dict
-        ``q_end``, ``x_end`` (arrays) and ``det_B_min`` of the run.
+        ``q_end``, ``x_end`` (arrays), ``det_B_min`` and (diverged runs) ``rho_end`` of the run.
     q_radius : float
         Joint-space distance [rad] within which a witness explains a stop.
     x_radius : float, optional
@@ -113,6 +117,15 @@ def explain(model: Any, findings: list[Any], outcome: str, row: dict[str, Any], 
         f = min(det_b, key=_det_value)
         return {"explanation": f"lint: det_B: {f.message}", "explained_by": "det_B",
                 "witness_distance": float("nan")}
+    rho_end = row.get("rho_end")
+    sampled = [f for f in findings if f.condition == "sampled_loop" and f.severity != "info"]
+    if outcome == "diverged" and sampled and rho_end is not None and math.isfinite(rho_end):
+        f = sampled[0]
+        limit = float(f.measured.get("threshold", math.inf))
+        if rho_end > limit:
+            return {"explanation": f"lint: sampled_loop: T rho = {rho_end:.3g} > {limit:g} on "
+                                   f"this run; {f.message}",
+                    "explained_by": "sampled_loop", "witness_distance": float("nan")}
     if outcome == "diverged":
         return {"explanation": "unexplained", "explained_by": "",
                 "witness_distance": float("nan")}

@@ -106,6 +106,25 @@ def _num(v: Any) -> float:
     return float("nan") if v is None else float(v)
 
 
+def _rho_end(model: Any, q0: Any, m: dict[str, Any]) -> float:
+    """The largest ``T rho(dq_r/dq)`` (the lint's ``sampled_loop``) at the start and the last
+    finite samples of a run (``q_tail``; continuous joints wrapped), NaN when none is finite."""
+    from regfb_codegen.checks.lint.conditions.sampled_loop import rho
+
+    Q = np.vstack([np.asarray(q0, dtype=float)[None, :],
+                   np.atleast_2d(np.asarray(m.get("q_tail", np.zeros((0, model.n))), float))])
+    t = np.concatenate([[0.0], np.asarray(m.get("t_tail", np.zeros(0)), dtype=float)])
+    cont = np.asarray(model.spec.robot.continuous, dtype=bool)
+    Q[:, cont] = np.mod(Q[:, cont] + np.pi, 2 * np.pi) - np.pi
+    ok = np.all(np.isfinite(Q), axis=1) & np.all(np.abs(Q) < 1e6, axis=1)
+    if not np.any(ok):
+        return float("nan")
+    with np.errstate(all="ignore"):
+        r = rho(model, Q[ok], t[ok])
+    r = r[np.isfinite(r)]
+    return float(np.max(r)) if r.size else float("nan")
+
+
 def run_chunk(chunk: Chunk) -> dict[str, Any]:
     """Run every run of ``chunk``.
 
@@ -116,6 +135,7 @@ def run_chunk(chunk: Chunk) -> dict[str, Any]:
         ``pi`` (rows), ``outcome``, ``reason``, ``t_converge``, ``t_x_enter``, ``t_r_exit``,
         ``error_final``, ``error_max_last_period``, ``progress``, ``det_B_min``, ``torque_max``,
         ``torque_saturated_samples``, ``q_end``, ``x_start``, ``x_end`` (rows), ``message``,
+        ``rho_end`` (diverged runs: :func:`_rho_end`),
         ``wall_time_s``; and ``chunk_wall_s`` (the whole task in the worker) and ``setup_s`` (of
         that, the model and the C library: nonzero only for the first chunk of a process).
     """
@@ -128,7 +148,7 @@ def run_chunk(chunk: Chunk) -> dict[str, Any]:
         "outcome", "reason", "t_converge", "t_x_enter", "t_r_exit", "error_final",
         "error_max_last_period", "progress", "det_B_min", "torque_max",
         "torque_saturated_samples", "q_end", "x_start", "x_end", "message", "wall_time_s",
-        "det_B_end", "weight_band_end")}
+        "det_B_end", "weight_band_end", "rho_end")}
     n = model.n
     diag = model.functions["diagnostics"]
     nx = int(diag.nnz_out(list(diag.name_out()).index("x")))
@@ -148,6 +168,8 @@ def run_chunk(chunk: Chunk) -> dict[str, Any]:
         cols["det_B_min"].append(_num(m.get("det_B_min")))
         cols["det_B_end"].append(_num(m.get("det_B_end")))
         cols["weight_band_end"].append(bool(m.get("weight_band_end", False)))
+        cols["rho_end"].append(_rho_end(model, chunk.q0[i], m) if c["outcome"] == "diverged"
+                               else float("nan"))
         cols["torque_max"].append(_num(m.get("torque_max")))
         cols["torque_saturated_samples"].append(int(m.get("torque_saturated_samples", 0) or 0))
         cols["q_end"].append(np.asarray(m.get("q_end", np.full(n, np.nan)), dtype=float))
