@@ -32,8 +32,8 @@ CHECKS: tuple[Check, ...] = (
     weight_region.CHECK,
     det_b.CHECK,
     equilibria.CHECK,
+    sampled_loop.CHECK,  # draws nothing: before the camera stream, changes no sample
     task_inside_external.CHECK,
     camera_depth.CHECK,
     periodicity.CHECK,
-    sampled_loop.CHECK,
 )

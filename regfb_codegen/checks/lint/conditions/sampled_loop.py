@@ -204,9 +204,20 @@ def run(ctx: LintContext) -> list[Finding]:
     fix = (f"lower {key} (or {gain}) >= {factor:.3g}x, or raise simulation.rate_hz >= "
            f"{factor:.3g}x: T rho is linear in both")
     det_w = float(dets[k])
+    extra: dict[str, Any] = {}
     if det_w < 0.5:  # B^-1 of (53) scales dq_r/dq by up to 1 / det B
         fix += (f"; det B = {num(det_w)} there: widening the weight band (det_B's fix) "
                 "lowers it too")
+        away = np.where(dets >= 0.5, R, -1.0)
+        k2 = int(np.argmax(away))
+        if away[k2] > limit:
+            rx2, rr2 = T * _radius(Jx[k2:k2 + 1])[0], T * _radius(Jr[k2:k2 + 1])[0]
+            key2 = _gain_key(ctx, QQ[k2], "x" if rx2 >= rr2 else "r")
+            f2 = float(away[k2]) / limit
+            fix += (f"; where det B >= 0.5 T rho reaches {num(away[k2])}: lower {key2} "
+                    f">= {f2:.3g}x")
+            extra = dict(rho_det_B_above_half=float(away[k2]), gain_key_det_B_above_half=key2,
+                         factor_det_B_above_half=f2, witness_det_B_above_half=QQ[k2].tolist())
     return [finding(
         "sampled_loop", "violation",
         f"T rho(dq_r/dq) reaches {num(top)} > {limit:g} (T = {num(T * 1e3)} ms, "
@@ -214,7 +225,7 @@ def run(ctx: LintContext) -> list[Finding]:
         f"qdd_r of (54) overshoots, the sampled loop diverges there; {term} dominates "
         f"(T rho {num(max(rx, rr))}, {100 * min(share, 1.0):.3g} %)",
         witness(wq, x, wt), where="", fix=fix, rho=top, rho_x=rx, rho_r=rr, part=part,
-        gain_key=key, factor=factor, det_B=det_w, **common)]
+        gain_key=key, factor=factor, det_B=det_w, **extra, **common)]
 
 
 CHECK = Check(name="sampled_loop", produces=("sampled_loop",), stream="main", run=run)
