@@ -184,6 +184,3 @@ lint:
     - condition: plateau
       where: "*"
       reason: N = 4 (as printed) gives P_R and P_E zero slope at their boundaries (README)
-    - condition: sampled_loop
-      where: "*"
-      reason: the printed k_xI11 = 200000 gives T rho(dq_r/dq) up to 1.95 at 1 kHz in the internal potential's band, B^-1 amplifies it in the weight bands (README, Global convergence); paper_5_1_global.yaml changes it

@@ -158,9 +158,7 @@ def test_the_loader_rejects_the_weight_region_beyond_the_reference_region_withou
 # -- the correct spec ---------------------------------------------------------------------------
 def test_the_correct_spec_has_no_violation_but_the_real_det_B():
     model, rep = _run("correct")
-    # sampled_loop is real too: k_xI11 = 200000 at 1 kHz (tests/test_lint_sampled_loop.py runs
-    # the loop from a flagged state)
-    assert _violated(rep) <= {"det_B", "sampled_loop"}
+    assert _violated(rep) <= {"det_B"}
     for cond in ("coverage", "task_region", "conditioning_x", "conditioning_r"):
         assert all(f.severity == "info" for f in rep.by_condition(cond)), cond
     assert all(f.severity == "info" for f in rep.by_condition("overlap"))
@@ -321,7 +319,7 @@ def test_the_paper_spec_misses_remark_5ii_and_det_B_and_warns_about_eq_47():
     region |p| <= 0.4667 m (lower right part, at every t); det_B < 0 in both weight bands; the
     weight band beyond the reference region (accepted by the flag) is a warning."""
     model, rep = _run("paper")
-    assert _violated(rep) == {"task_region", "det_B", "sampled_loop"}
+    assert _violated(rep) == {"task_region", "det_B"}
     f = _one(rep, "task_region", "violation")
     q, x = _check_q_x(model, f)
     e = _ext(model)
@@ -336,7 +334,7 @@ def test_the_paper_spec_misses_remark_5ii_and_det_B_and_warns_about_eq_47():
 
 def test_the_eq_47_variant_of_the_paper_spec_still_misses_remark_5ii():
     model, rep = _run("weight_inside_reference")
-    assert _violated(rep) - {"sampled_loop"} == {"task_region", "det_B"}
+    assert _violated(rep) == {"task_region", "det_B"}
     assert all(f.severity == "info" for f in rep.by_condition("weight_region"))
     f = _one(rep, "task_region", "violation")
     # with w = 0 near the reference boundary x_d = x_c: the point is outside at every t, and at

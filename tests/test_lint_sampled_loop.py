@@ -81,7 +81,7 @@ def test_the_jacobian_is_the_finite_difference_of_qd_ref(paper):
 def test_the_paper_spec_is_flagged_in_the_internal_potential_band(paper):
     model, rep = paper
     f = [g for g in rep.by_condition("sampled_loop")][0]
-    assert f.severity == "violation" and f.measured["threshold"] == RHO_MAX
+    assert f.severity == "warning" and f.measured["threshold"] == RHO_MAX  # the default
     assert f.measured["rho"] > 1.0 and f.measured["part"] == "x"
     assert "regions.desired.internal[0].k_x" in f.fix
     assert all(len(line) <= 100 for line in rep.lines())
@@ -108,8 +108,12 @@ def test_a_flagged_start_blows_up_and_the_fix_stops_it(paper, tmp_path):
     assert ok and peak < 10.0  # N m; the flagged run passed 1e6 N m
 
 
-def test_the_threshold_is_the_setting(paper):
+def test_the_threshold_and_the_severity_are_settings(paper):
     model, rep = paper
     top = rep.by_condition("sampled_loop")[0].measured["rho"]
     above = lint(model, samples=1000, sampled_rho_max=2 * top).by_condition("sampled_loop")[0]
     assert above.severity == "info" and above.measured["rho"] == pytest.approx(top, rel=1e-12)
+    strict = lint(model, samples=1000, sampled_severity="violation")
+    assert strict.by_condition("sampled_loop")[0].severity == "violation" and not strict.ok
+    with pytest.raises(ValueError, match="sampled_severity"):
+        lint(model, samples=100, sampled_severity="fatal")

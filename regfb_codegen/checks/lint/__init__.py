@@ -106,7 +106,8 @@ Conditions (finding ``condition`` names), each finding with a witness ``{q, x, t
     times of the period. The firmware holds ``tau_k`` over T and with it the predicted
     ``qdd_r = (dq_r/dq) qd``: explicit Euler for the modes of ``qd = qd_r(q) + s``, stable only
     for ``T |lambda| < 2`` with a linear q_r-dot and an exact model, and measured stricter
-    (:mod:`.conditions.sampled_loop`). Violation: ``T rho > sampled_rho_max`` (default 0.5); the
+    (:mod:`.conditions.sampled_loop`). ``T rho > sampled_rho_max`` (default 0.5) is a
+    ``sampled_severity`` finding ("warning" by default, the theorem being continuous-time); the
     fix names the gain of the dominant term (a region's ``k_x`` or ``k_r``, ``alpha_x``,
     ``alpha_r``) and the factor ``T rho / sampled_rho_max`` to lower it by (or the rate to raise).
 ``plateau``

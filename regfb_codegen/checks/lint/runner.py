@@ -83,6 +83,7 @@ def lint(
     unstable_severity: str = "warning",
     waivers: bool = True,
     sampled_rho_max: float = 0.5,
+    sampled_severity: str = "warning",
 ) -> LintReport:
     """Check the conditions of the global-convergence theorem on ``model``
     (:mod:`regfb_codegen.checks.lint`).
@@ -119,6 +120,9 @@ def lint(
         False reports every finding unwaived.
     sampled_rho_max : float
         Threshold of ``T rho(dq_r/dq)`` (``sampled_loop``; T = 1 / ``simulation.rate_hz``).
+    sampled_severity : str
+        Severity of a ``sampled_loop`` finding above the threshold (default "warning": the
+        sampled loop is the implementation's, the theorem is continuous-time).
 
     Returns
     -------
@@ -128,13 +132,13 @@ def lint(
     Raises
     ------
     ValueError
-        When ``unstable_severity`` is not a severity or ``q_range`` is not one ``(lo, hi)``
+        When ``unstable_severity`` or ``sampled_severity`` is not a severity or ``q_range`` is not one ``(lo, hi)``
         pair with ``lo < hi`` per joint.
     """
     settings = LintSettings(
         samples=samples, seed=seed, q_range=q_range, t_samples=t_samples, cond_min=cond_min,
         det_margin=det_margin, overlap_min=overlap_min, equilibrium_starts=equilibrium_starts,
         plateau_rel=plateau_rel, unstable_severity=unstable_severity, waivers=waivers,
-        sampled_rho_max=sampled_rho_max,
+        sampled_rho_max=sampled_rho_max, sampled_severity=sampled_severity,
     )
     return run_checks(model, settings)

@@ -46,11 +46,15 @@ class LintSettings:
         Apply the spec's ``lint.accept`` waivers to the report.
     sampled_rho_max : float
         Threshold of ``T rho(dq_r/dq)`` of the ``sampled_loop`` check (T the control period).
+    sampled_severity : str
+        Severity of a ``sampled_loop`` finding above the threshold, one of
+        :data:`~regfb_codegen.checks.lint.report.SEVERITIES` (default "warning": a property of
+        the discrete implementation, not a condition of the continuous-time theorem).
 
     Raises
     ------
     ValueError
-        When ``unstable_severity`` is not a severity.
+        When ``unstable_severity`` or ``sampled_severity`` is not a severity.
     """
 
     samples: int = 4000
@@ -65,7 +69,9 @@ class LintSettings:
     unstable_severity: str = "warning"
     waivers: bool = True
     sampled_rho_max: float = 0.5
+    sampled_severity: str = "warning"
 
     def __post_init__(self) -> None:
-        if self.unstable_severity not in SEVERITIES:
-            raise ValueError(f"unstable_severity must be one of {SEVERITIES}")
+        for name in ("unstable_severity", "sampled_severity"):
+            if getattr(self, name) not in SEVERITIES:
+                raise ValueError(f"{name} must be one of {SEVERITIES}")

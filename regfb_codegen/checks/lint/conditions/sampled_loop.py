@@ -15,8 +15,10 @@ Euler bound.
 
 Samples: every joint sample of the lint (uniform and on the region boundaries) at four times of
 the trajectory period; ``rho`` is the spectral radius of the Jacobian of the model's ``qd_ref``
-(53) in q. Samples with ``det(I - J_x^+ A J_x) <= det_margin`` are left to ``det_B`` (there
-``B^-1`` of (53) makes ``dq_r/dq`` unbounded). Violation: ``T rho > rho_max`` at some sample; the message gives the fraction of the
+(53) in q. Finding above the threshold: ``sampled_severity`` ("warning" by default: the sampled
+loop is a property of the implementation, not a condition of the continuous-time theorem;
+"violation" makes ``regfb lint`` fail on it). Samples with ``det(I - J_x^+ A J_x) <= det_margin`` are left to ``det_B`` (there
+``B^-1`` of (53) makes ``dq_r/dq`` unbounded). ``T rho > rho_max`` at some sample: the message gives the fraction of the
 joint samples above it and the part of (53) that dominates there (the x-feedback term
 ``alpha_x J_x' Delta eps_x``, the r-feedback term ``alpha_r J_r' Delta eps_r``, or the
 feed-forward ``J_x^+ xd_f``), and the fix says which gain to lower and by how much (each term is
@@ -219,7 +221,7 @@ def run(ctx: LintContext) -> list[Finding]:
             extra = dict(rho_det_B_above_half=float(away[k2]), gain_key_det_B_above_half=key2,
                          factor_det_B_above_half=f2, witness_det_B_above_half=QQ[k2].tolist())
     return [finding(
-        "sampled_loop", "violation",
+        "sampled_loop", ctx.settings.sampled_severity,
         f"T rho(dq_r/dq) reaches {num(top)} > {limit:g} (T = {num(T * 1e3)} ms, "
         f"|lambda| = {num(top / T)} /s; {100 * frac:.2g} % of the joint samples): the held "
         f"qdd_r of (54) overshoots, the sampled loop diverges there; {term} dominates "
