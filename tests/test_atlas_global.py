@@ -23,8 +23,9 @@ from regfb_codegen.tools.atlas.worker import _rho_end
 
 ROOT = Path(__file__).resolve().parent.parent
 #: (run of the atlas, q0, what stops the printed spec)
-STARTS = [(35, (0.6290, -2.0076), "sampled_loop"), (81, (-0.6402, -1.9523), "sampled_loop"),
-          (19, (0.1950, -2.5550), "det_B")]
+STARTS = [(81, (-0.6402088222386126, -1.9523257305231279), "sampled_loop"),
+          (62, (-0.2750086973646755, 0.6437912277344666), "sampled_loop"),
+          (19, (0.19497284131001447, -2.554954937591356), "det_B")]
 
 
 @pytest.fixture(scope="module")
@@ -39,7 +40,7 @@ def models():
 @pytest.mark.parametrize("run,q0,cause", STARTS, ids=[str(s[0]) for s in STARTS])
 def test_a_start_the_printed_spec_loses_converges_on_the_variant(models, run, q0, cause):
     m, b = models["paper_5_1_singularity"]
-    lost = lean_run(m, b, q0, duration=3.0)
+    lost = lean_run(m, b, q0, duration=15.0)  # the stops: 0.67, 12.5, 0.09 s
     assert classify(m, lost, 1e-3)["outcome"] == "diverged"
     if cause == "sampled_loop":
         assert lost["det_B_min"] > 0.05 and _rho_end(m, q0, lost) > RHO_MAX

@@ -189,7 +189,7 @@ def run(ctx: LintContext) -> list[Finding]:
     top = float(R[k])
     wq, wt = QQ[k], float(TT[k])
     x = ctx.eval_q(wq[None, :])["x"][0]
-    common = dict(threshold=limit, period_T=T, fraction_above=frac, rate_hz=1.0 / T,
+    common: dict[str, Any] = dict(threshold=limit, period_T=T, fraction_above=frac, rate_hz=1.0 / T,
                   lambda_max=top / T, samples_det_B=int(np.sum(owned)))
     if top <= limit:
         return [finding("sampled_loop", "info",
