@@ -11,19 +11,23 @@ the sampled loop along a run from a state with ``T rho = 0.65`` exceeds 1 (1.07 
 ``|qd| = 0.03`` rad/s, 2.9 at 1.4 rad/s) because the held ``qdd_r`` misses the change of
 ``dq_r/dq`` along the motion within the period, and the run blows up in 20 samples although its
 continuous-time loop converges. So the default threshold is ``rho_max = 0.5``, a quarter of the
-Euler bound.
+Euler bound. It is not sufficient: the velocity-dependent part is not in ``T rho`` at rest, and
+on ``specs/paper_5_1_global.yaml`` (``T rho <= 0.44``) 38 of 256 atlas starts still diverge in
+the sampled loop (README).
 
 Samples: every joint sample of the lint (uniform and on the region boundaries) at four times of
 the trajectory period; ``rho`` is the spectral radius of the Jacobian of the model's ``qd_ref``
-(53) in q. Finding above the threshold: ``sampled_severity`` ("warning" by default: the sampled
-loop is a property of the implementation, not a condition of the continuous-time theorem;
-"violation" makes ``regfb lint`` fail on it). Samples with ``det(I - J_x^+ A J_x) <= det_margin`` are left to ``det_B`` (there
-``B^-1`` of (53) makes ``dq_r/dq`` unbounded). ``T rho > rho_max`` at some sample: the message gives the fraction of the
-joint samples above it and the part of (53) that dominates there (the x-feedback term
-``alpha_x J_x' Delta eps_x``, the r-feedback term ``alpha_r J_r' Delta eps_r``, or the
-feed-forward ``J_x^+ xd_f``), and the fix says which gain to lower and by how much (each term is
-linear in its gain, so lowering it by ``T rho / rho_max`` brings the sample to the threshold),
-or the rate to raise.
+(53) in q. Samples with ``det(I - J_x^+ A J_x) <= det_margin`` are left to ``det_B`` (there
+``B^-1`` of (53) makes ``dq_r/dq`` unbounded). ``T rho > rho_max`` at some sample is a finding
+of severity ``sampled_severity`` ("warning" by default: the sampled loop is a property of the
+implementation, not a condition of the continuous-time theorem; "violation" makes ``regfb
+lint`` fail on it). Its message gives the fraction of the joint samples above the threshold and
+the part of (53) that dominates at the witness (the x-feedback term ``alpha_x J_x' Delta
+eps_x`` or the r-feedback term ``alpha_r J_r' Delta eps_r``, each through ``B^-1``); the fix
+says which gain to lower (the k_x or k_r of the regions acting there, or alpha_x / alpha_r) and
+by how much (the term is linear in its gain, so lowering it by ``T rho / rho_max`` brings the
+sample to the threshold where that term dominates), or the rate to raise; where det B < 0.5 at
+the witness also the largest ``T rho`` where det B >= 0.5 and its gain.
 """
 
 from __future__ import annotations
