@@ -6,10 +6,11 @@
 #   between kappa_I b = 0.168 m (Eq. 47) and the printed circle's nearest point 0.273 m there is
 #   0.105 m, too little for |x_v| = 0.1 m (det B >= -1.02 at best). The centre (-0.35, 0.13) m
 #   is kept, so the circle spans |p| = 0.323..0.423 m, and both bands get room;
-# - the weight bands (CHOICES in the printed spec): internal d = 0.32 m, kappa_w = 0.53
-#   (w_I = 0 for |p| <= 0.1696 m >= kappa_I b = 0.168 m, Eq. 47; w_I = 1 from 0.32 m, inside the
-#   circle's nearest 0.323 m), external c = 0.65 m, kappa_w = 0.66 (w_E = 1 to 0.429 m, beyond the
-#   circle's farthest 0.423 m);
+# - the weight bands (CHOICES in the printed spec): internal d = 0.31 m, kappa_w = 0.59
+#   (w_I = 0 for |p| <= 0.1829 m >= kappa_I b = 0.1803 m with kappa_I11 = 1.61 below, Eq. 47;
+#   w_I = 1 from 0.31 m, inside the circle's nearest 0.323 m), external c = 0.65 m, kappa_w = 0.7
+#   (w_E = 1 to 0.455 m, beyond the circle's farthest 0.423 m; beyond_reference_region as in the
+#   printed spec); regfb lint: det B >= 0.196 (internal band), >= 0.617 (external);
 # - k_xI11 200000 -> 40000 and kappa_I11 1.5 -> 1.61 (38): with the printed values T rho(dq_r/dq)
 #   reaches 1.95 at T = 1 ms in the band of the internal potential (38) (|p| = 0.112..0.168 m),
 #   where the sampled loop blows up (regfb lint, sampled_loop). Outside its reference region
@@ -18,7 +19,7 @@
 #   band to 0.112..0.180 m; T rho there is then 1.31 at 1 kHz;
 # - simulation.rate_hz 1000 -> 3000 (a CHOICE in the printed spec): T rho <= 0.44 < 0.5. In (40)
 #   the band's slope is (k_c - P_T - P_E) dP_I/dx, scale-free in the gains, so no gain alone
-#   lowers it without weakening the whole field (k_xI11 = 40000 at kappa 1.5: the spec's own
+#   lowers it without weakening the whole field (k_xI11 = 40000 at kappa 1.5, 1 kHz: the spec's own
 #   start then coasts 40 s on the flat band and misses its 1 mm check).
 name: paper_5_1_global
 description: >
@@ -69,14 +70,7 @@ regions:
         order: 2               # n_E1
         kappa: 0.65            # kappa_E1
         k_x: 6000              # k_xE1
-        # CHOICE weight region (A.2): c = 0.6 m, kappa_w1 = 0.8 (w_E = 1 for |p| <= 0.48 m).
-        # The printed circle reaches |p_d| = 0.4734 m, beyond the reference region
-        # kappa_E1 a = 0.4667 m, so the paper's numbers cannot satisfy both Eq. (47) (c <= 0.4667)
-        # and w = 1 on the circle. With c <= 0.4667 the arm tracks a clipped curve (w ~ 0.5 on the
-        # outer arc, 5 cm off the circle) and is shaken by the steep band every period (1.5 mm
-        # over the last period); we choose to track the printed circle and accept the band
-        # 0.48..0.6 m outside the reference region (V-dot of (59) is then not guaranteed there;
-        # measured: V still never rises along the run).
+        # (paper_5_1_singularity: c = 0.6 m, kappa_w1 = 0.8)
         # CHANGED c = 0.65 m, kappa_w1 = 0.7 (header)
         weight: {semi_axes: [0.65, 0.65], kappa: 0.7, beyond_reference_region: true}
     internal:
@@ -88,9 +82,7 @@ regions:
         # CHOICE k_c11 = 6 (= k_T1/3 > k_T1/N): the offset k_c P_Imax keeps the internal region
         # higher than any point of P_T (Eq. 40); scaled with k_T1.
         k_c: 6
-        # CHOICE weight region (A.3): d = 0.25 m, kappa_w11 = 0.7, so kappa_w d = 0.175 m >=
-        # kappa_I b = 0.168 m (Eq. 47) and w_I = 1 on the whole circle (|p_d| >= 0.273 m).
-        # CHANGED d = 0.31 m, kappa_w11 = 0.59 (header)
+        # CHANGED d = 0.31 m, kappa_w11 = 0.59 (header; paper_5_1_singularity: 0.25 m, 0.7)
         weight: {semi_axes: [0.31, 0.31], kappa: 0.59}
     task:                      # Eq. (27): absolute boundary positions per side
       lower: [-0.51, -0.51]    # p_b1k where p_1k <= p_d1k
