@@ -15,6 +15,7 @@ from regfb_codegen.checks.lint.conditions import (
     equilibria,
     overlap,
     periodicity,
+    sampled_loop,
     task_inside_external,
     task_region,
     weight_region,
@@ -31,6 +32,7 @@ CHECKS: tuple[Check, ...] = (
     weight_region.CHECK,
     det_b.CHECK,
     equilibria.CHECK,
+    sampled_loop.CHECK,  # draws nothing: before the camera stream, changes no sample
     task_inside_external.CHECK,
     camera_depth.CHECK,
     periodicity.CHECK,

@@ -44,11 +44,17 @@ class LintSettings:
         :data:`~regfb_codegen.checks.lint.report.SEVERITIES`.
     waivers : bool
         Apply the spec's ``lint.accept`` waivers to the report.
+    sampled_rho_max : float
+        Threshold of ``T rho(dq_r/dq)`` of the ``sampled_loop`` check (T the control period).
+    sampled_severity : str
+        Severity of a ``sampled_loop`` finding above the threshold, one of
+        :data:`~regfb_codegen.checks.lint.report.SEVERITIES` (default "warning": a property of
+        the discrete implementation, not a condition of the continuous-time theorem).
 
     Raises
     ------
     ValueError
-        When ``unstable_severity`` is not a severity.
+        When ``unstable_severity`` or ``sampled_severity`` is not a severity.
     """
 
     samples: int = 4000
@@ -62,7 +68,10 @@ class LintSettings:
     plateau_rel: float = 1e-4
     unstable_severity: str = "warning"
     waivers: bool = True
+    sampled_rho_max: float = 0.5
+    sampled_severity: str = "warning"
 
     def __post_init__(self) -> None:
-        if self.unstable_severity not in SEVERITIES:
-            raise ValueError(f"unstable_severity must be one of {SEVERITIES}")
+        for name in ("unstable_severity", "sampled_severity"):
+            if getattr(self, name) not in SEVERITIES:
+                raise ValueError(f"{name} must be one of {SEVERITIES}")
