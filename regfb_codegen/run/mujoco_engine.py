@@ -78,7 +78,7 @@ def mujoco_model(model: Any, *, timestep: float, integrator: str = "RK4") -> Any
 def simulate_mujoco(model: Any, *, duration: float | None = None, substeps: int = DEFAULT_SUBSTEPS,
                     integrator: str = "RK4", rate_hz: float | None = None,
                     generated_dir: str | None = None, q0: Any = None,
-                    backend: Any = None) -> SimulationResult:
+                    backend: Any = None, record_friction: bool = True) -> SimulationResult:
     """Run the generated controller in closed loop with MuJoCo as the plant (sampled mode).
 
     Parameters
@@ -104,6 +104,10 @@ def simulate_mujoco(model: Any, *, duration: float | None = None, substeps: int 
         The controller under test (anything with ``controller(q, qd, t, theta_hat) -> (tau,
         theta_hat_dot)``, and ``controller_measured`` with sensor models); default the
         generated C library.
+    record_friction : bool, optional
+        Record MuJoCo's friction torque at every sample (an ``mj_forward`` a sample, which
+        leaves the run as it is); ``False`` skips it (``regfb tune``'s trials, which need the
+        tracking error only).
 
     Returns
     -------
@@ -151,7 +155,8 @@ def simulate_mujoco(model: Any, *, duration: float | None = None, substeps: int 
     tgrid = np.arange(int(round(duration * rate)) + 1) / rate
     sensor = sensor_model(model)  # a fresh one: its noise generators start from their seeds
     wall0 = time.perf_counter()
-    friction = bool(np.any(mj.dof_damping != 0) or np.any(mj.dof_frictionloss != 0))
+    friction = record_friction and bool(np.any(mj.dof_damping != 0)
+                                        or np.any(mj.dof_frictionloss != 0))
     run = _loop(mujoco, mj, data, ctrl, tgrid, th0, period, int(substeps), torque_limits(model),
                 sensor, joint_encoders(model, period), friction)
     wall = time.perf_counter() - wall0

@@ -35,6 +35,20 @@ def add_tune_parser(sub: Any) -> None:
     tu.add_argument("--span", type=float, default=30.0, metavar="F",
                     help="each gain searched in [v/F, v*F], log scale (default 30)")
     tu.add_argument("--duration", type=float, metavar="S", help="horizon (default the spec's)")
+    tu.add_argument("--engine", choices=("spec", "regfb"), default="spec",
+                    help="the trials' plant: the spec's engine (MuJoCo with simulation.engine: "
+                         "mujoco, the spec's friction, encoders, delay) or regfb's lean loop")
+    tu.add_argument("--screen", type=float, default=30.0, metavar="R",
+                    help="on MuJoCo: run a trial there only if regfb's plant in C errs below R "
+                         "times the bound (30; 0: no screen)")
+    tu.add_argument("--verify-duration", type=float, metavar="S",
+                    help="run the best trials and the spec's gains again over S s (the trials "
+                         "over --duration): the tuned gains are the verified best")
+    tu.add_argument("--verify", type=int, default=3, metavar="N",
+                    help="trials verified with --verify-duration (default 3)")
+    tu.add_argument("--timeout", type=float, metavar="S",
+                    help="ask no new batch of trials after S s of search (then fewer than "
+                         "--trials); the verification and the report follow")
     tu.add_argument("--decimate", type=int, default=10, metavar="K",
                     help="diagnostics on every K-th sample (default 10)")
     tu.add_argument("--lint-samples", type=int, default=200, metavar="N",
@@ -72,9 +86,13 @@ def cmd_tune(args: Any) -> int:
         raise SpecError(f"--mass must be in [0, 1), found {args.mass:g}")
     if not (math.isfinite(args.span) and args.span > 1):
         raise SpecError(f"--span must be a number > 1, found {args.span:g}")
-    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
-        raise SpecError(f"--duration must be a positive number of seconds, found "
-                        f"{args.duration:g}")
+    for flag, v in (("--duration", args.duration), ("--verify-duration", args.verify_duration),
+                    ("--timeout", args.timeout)):
+        if v is not None and not (math.isfinite(v) and v > 0):
+            raise SpecError(f"{flag} must be a positive number of seconds, found {v:g}")
+    if not (math.isfinite(args.screen) and args.screen >= 0):
+        raise SpecError(f"--screen must be a number >= 0, found {args.screen:g}")
+    _count("--verify", args.verify, 1, 100)
     out_spec = Path(args.output)
     if out_spec.resolve() == Path(args.spec).resolve():
         raise SpecError(f"-o {args.output}: would overwrite the spec; choose another file")
@@ -88,7 +106,9 @@ def cmd_tune(args: Any) -> int:
     settings = TuneSettings(gains=gains, trials=args.trials, seed=args.seed, starts=args.starts,
                             mass=args.mass, span=args.span, duration=args.duration,
                             decimate=args.decimate, lint_samples=args.lint_samples,
-                            final_lint_samples=args.final_lint_samples)
+                            final_lint_samples=args.final_lint_samples, engine=args.engine,
+                            screen=args.screen, verify_duration=args.verify_duration,
+                            verify=args.verify, timeout=args.timeout)
     folder = Path(args.out or Path("runs") / spec.name / "tune")
     show = not args.json and sys.stderr.isatty()
     rep = run_tune(args.spec, out_spec, folder, settings, workers=args.workers,

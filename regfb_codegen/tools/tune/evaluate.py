@@ -19,6 +19,18 @@ largest fraction of samples at the limit (a torque spike at the limit scores as 
 lint finds an unwaived violation scores :data:`INFEASIBLE` plus a tenth per violation; a spec
 the loader refuses, :data:`INVALID`. A trial with a violation is neither compiled nor run; the runs stop at the first failed one (its score is then
 known to be at least that of a failure), which prunes hopeless trials at the cost of one run.
+
+On MuJoCo (``engine = "mujoco"``, a spec whose ``simulation.engine`` is ``mujoco``) every run
+of the robustness set is :func:`regfb_codegen.run.mujoco_engine.simulate_mujoco` of the spec's
+own plant (its friction, armature, torque limits, encoders and delay), the links of a
+perturbed plant scaled as :class:`regfb_codegen.run.perturb.Perturbation` ``link_scale`` does,
+the same generated C controller. A MuJoCo run costs about 50 times the lean C loop, so a
+*screen* (``screen > 0``) runs the spec's plant first on the lean C loop (the same plant
+function with its friction and torque limits, the joints read without encoders): a trial whose
+screen error is above ``screen`` times the bound (or fails) is scored on that run alone, and
+the MuJoCo runs stop at the first whose error is above it too (the worst is then at least that
+error). A screened trial's score is that of regfb's plant: it ranks the hopeless trials among
+themselves, not against the ones MuJoCo measured (those are all below the screen's error).
 """
 
 from __future__ import annotations
@@ -74,6 +86,13 @@ class TrialTask:
         Joint samples and equilibrium-search starts of the trial's lint (0 samples: none).
     series : bool
         Return each run's error series (the report's figures).
+    engine : {"regfb", "mujoco"}
+        The plant of the runs (module docstring).
+    scales : tuple of float or None
+        With ``engine = "mujoco"``: per run, the link scale of the perturbed plant (``None``:
+        the spec's plant); the rows of ``pi`` are the same plants for regfb's loop.
+    screen : float
+        With ``engine = "mujoco"``: the screen's ratio to the bound (0: no screen).
     """
 
     number: int
@@ -89,6 +108,9 @@ class TrialTask:
     lint_starts: int = 40
     series: bool = False
     extra: dict[str, Any] = field(default_factory=dict)
+    engine: str = "regfb"
+    scales: tuple[float | None, ...] = ()
+    screen: float = 0.0
 
 
 def _load(task: TrialTask) -> Any:
@@ -111,12 +133,49 @@ def _num(v: Any) -> float:
     return f
 
 
-def _run_one(model: Any, backend: Any, task: TrialTask, i: int) -> dict[str, Any]:
+def _lean_model(model: Any) -> Any:
+    """The model whose joints are read without encoders (the lean loop then runs in C)."""
+    from dataclasses import replace
+
+    sim = model.spec.simulation
+    return replace(model, spec=replace(model.spec, simulation=replace(sim, sensing=None)))
+
+
+def _mujoco_metrics(model: Any, backend: Any, task: TrialTask, i: int) -> dict[str, Any]:
+    """One run of the robustness set on MuJoCo, as the metrics of a lean run."""
+    from regfb_codegen.model.build import build
+    from regfb_codegen.run.mujoco_engine import simulate_mujoco
+    from regfb_codegen.run.perturb import Perturbation, apply_perturbation
+
+    scale = task.scales[i] if i < len(task.scales) else None
+    plant = model if scale is None else build(apply_perturbation(
+        model.spec, Perturbation("links", "links", link_scale=float(scale))))
+    wall0 = time.perf_counter()
+    with np.errstate(all="ignore"):
+        res = simulate_mujoco(plant, duration=task.duration, q0=task.q0[i], backend=backend,
+                              record_friction=False)
+        m = dict(res.metrics)
+        N = res.t.size
+        if N:
+            x = np.asarray(res.diagnostics["x"], dtype=float).reshape(N, -1)
+            xd = np.asarray(res.diagnostics["x_d"], dtype=float).reshape(N, -1)
+            m.update(error_t=res.t, error_series=np.linalg.norm(x - xd, axis=1),
+                     q_end=res.q[-1].copy(), q_min=np.min(res.q, axis=0),
+                     q_max=np.max(res.q, axis=0))
+    m["wall_time_s"] = time.perf_counter() - wall0
+    return m
+
+
+def _run_one(model: Any, backend: Any, task: TrialTask, i: int,
+             lean: bool = False) -> dict[str, Any]:
     from regfb_codegen.run.lean import lean_run
     from regfb_codegen.tools.atlas.classify import classify
 
-    m = lean_run(model, backend, task.q0[i], duration=task.duration, pi=task.pi[i],
-                 decimate=task.decimate)
+    if task.engine == "mujoco" and not lean:
+        m = _mujoco_metrics(model, backend, task, i)
+    else:
+        m = lean_run(_lean_model(model) if lean else model, backend, task.q0[i],
+                     duration=task.duration, pi=task.pi[i], decimate=task.decimate)
     c = classify(model, m, task.bound)
     err = _num(m.get("tracking_error_max_last_period"))
     ok = bool(m.get("success", False)) and not m.get("diverged") and math.isfinite(err)
@@ -180,10 +239,21 @@ def evaluate(task: TrialTask) -> dict[str, Any]:
     backend = load_backend(model, "c")
     t3 = time.perf_counter()
     out["compile_s"] = t3 - t2
+    screened = task.engine == "mujoco" and task.screen > 0 and not task.series
+    limit = task.screen * task.bound if screened else math.inf
+    if screened:
+        row = _run_one(model, backend, task, 0, lean=True)
+        row["label"] += " (screen: regfb's plant, C loop)"
+        if row["failed"] or not row["error"] <= limit:
+            out["runs"].append(row)
+            out["screened"] = True
+            out["runs_s"] = time.perf_counter() - t3
+            return _score(out, task)
+        out["screen_error"] = row["error"]
     for i in range(task.q0.shape[0]):
         row = _run_one(model, backend, task, i)
         out["runs"].append(row)
-        if row["failed"] and not task.series:
+        if (row["failed"] or not row["error"] <= limit) and not task.series:
             break
     out["runs_s"] = time.perf_counter() - t3
     return _score(out, task)

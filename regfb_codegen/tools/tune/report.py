@@ -69,12 +69,35 @@ def _figures(folder: Path, conv: list[tuple[int, float]], before: dict[str, Any]
     return ["convergence.png", "errors.png"]
 
 
+def _engine_text(engine: str, settings: Any, duration: float, search: float | None,
+                 verified: list[dict[str, Any]]) -> str:
+    """What the trials ran on, and the verification."""
+    plant = ("MuJoCo, the spec's plant (friction, armature, torque limits, encoders, delay)"
+             if engine == "mujoco" else "regfb's plant, the lean sampled loop")
+    out = f"Runs on {plant}"
+    if engine == "mujoco" and float(getattr(settings, "screen", 0) or 0) > 0:
+        out += (f"; each trial screened on regfb's plant in C first (MuJoCo only below "
+                f"{settings.screen:g} times the bound)")
+    out += "."
+    if search is not None and search != duration:
+        out += f" Trials over {search:g} s; the spec's gains and the best trials again over " \
+               f"{duration:g} s:"
+        out += " " + ", ".join(f"trial {v['trial']} score {v['search_value']:.3g} -> "
+                               f"{v['value']:.3g} (worst {v['worst_error']:.4g})"
+                               for v in verified) + "." if verified else " none lint-clean."
+    return out
+
+
 def write_report(folder: Path, *, spec_path: Path, output: Path, tun: list[Any],
                  values: dict[str, float], results: dict[int, dict[str, Any]],
                  before: dict[str, Any], after: dict[str, Any], lint_before: list[str],
                  lint_after: list[str], tuned: bool, bound: float, settings: Any,
-                 duration: float, study_best: float | None) -> dict[str, Any]:
-    """Write ``report.md``, ``report.json`` and the figures; return the JSON's content."""
+                 duration: float, study_best: float | None, engine: str = "regfb",
+                 search_duration: float | None = None,
+                 verified: list[dict[str, Any]] | None = None) -> dict[str, Any]:
+    """Write ``report.md``, ``report.json`` and the figures; return the JSON's content
+    (``duration`` the horizon of the before/after runs, ``search_duration`` that of the trials,
+    ``verified`` the trials run again at ``duration``)."""
     from regfb_codegen.tools.tune.yamledit import format_value
 
     conv = best_so_far(results)
@@ -84,7 +107,7 @@ def write_report(folder: Path, *, spec_path: Path, output: Path, tun: list[Any],
     lines = [f"# regfb tune: {spec_path.name}", "",
              f"Tuned spec: `{output}`. {len(results)} trials, seed {settings.seed}; "
              f"{len(before.get('runs', []))} runs per trial of {duration:g} s; bound {bound:g}.",
-             "", "| gains | worst error, last period | margin bound/error | settling | "
+             "", _engine_text(engine, settings, duration, search_duration, verified or []), "", "| gains | worst error, last period | margin bound/error | settling | "
              "peak torque | saturated | lint |", "|---|---|---|---|---|---|---|",
              _row("spec", before, bound, lint_before), _row("tuned", after, bound, lint_after),
              ""]
@@ -116,6 +139,8 @@ def write_report(folder: Path, *, spec_path: Path, output: Path, tun: list[Any],
                               for r in after.get("runs", [])],
                "lint_before": lint_before, "lint_after": lint_after,
                "best_so_far": conv, "study_best": study_best, "trial_wall_s": wall,
-               "figures": figs}
+               "figures": figs, "engine": engine,
+               "search_duration": duration if search_duration is None else search_duration,
+               "verified": verified or [], "trial": after.get("trial")}
     (folder / "report.json").write_text(json.dumps(content, indent=1, default=float) + "\n")
     return content

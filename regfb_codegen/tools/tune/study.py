@@ -24,6 +24,7 @@ from __future__ import annotations
 import json
 import logging
 import sys
+import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -82,7 +83,8 @@ def _evaluate_batch(client: Any, tasks: list[TrialTask]) -> Iterator[dict[str, A
 def run_study(folder: Path, tun: list[Tunable], make_task: Callable[[int, dict[str, float]],
               TrialTask], *, trials: int, seed: int, span: float, workers: int,
               scheduler: str | None, resume: bool, plan: dict[str, Any], show_progress: bool,
-              batch: int | None = None) -> tuple[Any, dict[int, dict[str, Any]]]:
+              batch: int | None = None, client: Any = None,
+              timeout: float | None = None) -> tuple[Any, dict[int, dict[str, Any]]]:
     """Run (or continue) the study until it holds ``trials`` finished trials.
 
     Parameters
@@ -109,6 +111,12 @@ def run_study(folder: Path, tun: list[Tunable], make_task: Callable[[int, dict[s
         Draw a progress bar on stderr.
     batch : int, optional
         Trials asked at once (default ``max(1, workers)``).
+    client : distributed.Client, optional
+        A client to run the trials on, left open (default: one made from ``workers`` and
+        ``scheduler`` and closed at the end).
+    timeout : float, optional
+        No new batch is asked after this many seconds of the search (the study then holds
+        fewer than ``trials`` trials; a resumed search has a new budget).
 
     Returns
     -------
@@ -138,12 +146,14 @@ def run_study(folder: Path, tun: list[Tunable], make_task: Callable[[int, dict[s
     done = lambda: sum(1 for t in study.get_trials(deepcopy=False)  # noqa: E731
                        if t.state == TrialState.COMPLETE)
     size = max(1, int(batch or workers or 1))
-    client, cluster = (None, None) if workers == 0 and scheduler is None else \
+    own = client is None
+    client, cluster = (client, None) if not own or (workers == 0 and scheduler is None) else \
         _client(workers, scheduler)
     bar = tqdm(total=trials, initial=min(done(), trials), unit="trial", file=sys.stderr,
                disable=not show_progress, dynamic_ncols=True)
+    start = time.monotonic()
     try:
-        while done() < trials:
+        while done() < trials and (timeout is None or time.monotonic() - start < timeout):
             asked = [study.ask() for _ in range(min(size, trials - done()))]
             tasks = []
             for tr in asked:
@@ -163,7 +173,7 @@ def run_study(folder: Path, tun: list[Tunable], make_task: Callable[[int, dict[s
                 bar.update(1)
     finally:
         bar.close()
-        if client is not None:
+        if client is not None and own:
             client.close()
         if cluster is not None:
             cluster.close()

@@ -7,6 +7,15 @@ with the true plants: the spec's own and the model's links with their masses and
 the rows ``links -30 %`` / ``links +30 %`` of ``regfb robustness``). Sensor and encoder noise,
 when the spec declares them, run with the spec's seeds, friction with the spec's plant.
 
+The runs are on the spec's own engine (``engine = "spec"``): a spec with ``simulation.engine:
+mujoco`` runs every trial on MuJoCo (:mod:`.evaluate`: the spec's friction, armature, torque
+limits, encoders and delay, screened on the lean C loop), one on regfb's plant on the lean
+sampled loop (in C, or the Python loop with the spec's encoders and sensors); ``engine =
+"regfb"`` forces the lean loop. With ``verify_duration`` the trials run a shorter horizon
+(``duration``) and the ``verify`` best lint-clean trials are run again, with the spec's gains,
+over the whole robustness set at ``verify_duration`` without a screen (on the Dask workers, in
+parallel): the tuned gains are the verified best, kept only if they beat the spec's there.
+
 :func:`run_tune` lints the spec once (the conditions that depend on the regions only), runs the
 study (:mod:`.study`), takes the best trial that passes the whole lint (every violation waived by
 the spec, as ``regfb lint`` exits 0), runs the spec's and the tuned gains again with their error
@@ -24,7 +33,8 @@ from typing import Any
 import numpy as np
 
 from regfb_codegen.errors import SpecError
-from regfb_codegen.tools.tune.evaluate import TrialTask, evaluate
+from regfb_codegen.tools.tune.evaluate import TrialTask
+from regfb_codegen.tools.tune.study import _client, _evaluate_batch
 from regfb_codegen.tools.tune.yamledit import read_tree, tunables, write_tuned
 
 __all__ = ["TuneSettings", "robustness_set", "run_tune"]
@@ -45,6 +55,11 @@ class TuneSettings:
     lint_starts: int = 40
     final_lint_samples: int = 1000
     gains: tuple[str, ...] = ()
+    engine: str = "spec"
+    screen: float = 30.0
+    verify_duration: float | None = None
+    verify: int = 3
+    timeout: float | None = None
 
     def select(self, tun: list[Any]) -> list[Any]:
         """The tunables searched: those whose last key is in ``gains`` (all when empty)."""
@@ -57,7 +72,8 @@ class TuneSettings:
         return {"seed": self.seed, "starts": self.starts, "mass": self.mass, "span": self.span,
                 "duration": self.duration, "decimate": self.decimate,
                 "lint_samples": self.lint_samples, "lint_starts": self.lint_starts,
-                "spec_sha256": spec_digest, "tunables": names}
+                "spec_sha256": spec_digest, "tunables": names, "engine": self.engine,
+                "screen": self.screen}
 
 
 def _link_params(spec: Any) -> np.ndarray:
@@ -96,6 +112,23 @@ def robustness_set(model: Any, settings: TuneSettings) -> tuple[np.ndarray, np.n
             P.append(pi)
             L.append(f"{qn}, {pn}")
     return np.array(Q), np.array(P), tuple(L)
+
+
+def _scales(runs: int, settings: TuneSettings) -> tuple[float | None, ...]:
+    """The link scale of each of the ``runs`` runs of :func:`robustness_set` (``None``: the
+    spec's plant), in its order: the plants of each start."""
+    per: list[float | None] = [None]
+    if settings.mass > 0:
+        per += [1.0 - settings.mass, 1.0 + settings.mass]
+    return tuple(per * (runs // len(per)))
+
+
+def _engine(model: Any, settings: TuneSettings) -> str:
+    """``mujoco`` when the runs are on MuJoCo (module docstring), else ``regfb``."""
+    if settings.engine == "regfb":
+        return "regfb"
+    return "mujoco" if str(getattr(model.spec.simulation, "engine", "regfb")) == "mujoco" \
+        else "regfb"
 
 
 def _bound(model: Any) -> float:
@@ -162,48 +195,90 @@ def run_tune(spec_path: str | Path, output: str | Path, folder: str | Path,
         raise SpecError(f"{spec_path}: no numeric gain to tune (controller, adaptation, regions"
                         + (f"; --gains {','.join(settings.gains)}" if settings.gains else "") + ")")
     duration = float(settings.duration or model.spec.simulation.duration)
+    final = float(settings.verify_duration or duration)
     q0, pi, labels = robustness_set(model, settings)
     bound = _bound(model)
+    engine = _engine(model, settings)
+    scales = _scales(q0.shape[0], settings)
 
-    def make_task(number: int, values: dict[str, float], series: bool = False) -> TrialTask:
+    def make_task(number: int, values: dict[str, float], series: bool = False,
+                  horizon: float | None = None) -> TrialTask:
         return TrialTask(number, str(spec_path), write_tuned(text, tree, values), q0, pi, labels,
-                         duration, bound, settings.decimate, settings.lint_samples,
-                         settings.lint_starts, series)
+                         duration if horizon is None else horizon, bound, settings.decimate,
+                         settings.lint_samples, settings.lint_starts, series, engine=engine,
+                         scales=scales, screen=settings.screen)
 
     digest = hashlib.sha256(text.encode()).hexdigest()
     plan = settings.plan(digest, [t.name for t in tun])
-    study, results = run_study(folder, tun, make_task, trials=settings.trials,
-                               seed=settings.seed, span=settings.span, workers=workers,
-                               scheduler=scheduler, resume=resume, plan=plan,
-                               show_progress=show_progress)
-    base_values = {t.name: t.value for t in tun}
-    from regfb_codegen.tools.tune.evaluate import rescore
-
-    ranked = sorted((r for r in results.values() if r["status"] == "ok"),
-                    key=lambda r: (rescore(r, bound), r["number"]))
-    chosen, lint_after = None, []
-    for r in ranked[:5]:
-        lint_after = (_full_lint(spec_path, write_tuned(text, tree, r["params"]),
-                                 settings.final_lint_samples)
-                       if settings.final_lint_samples > 0 else [])
-        if not lint_after:
-            chosen = r
-            break
-    base_best = chosen is not None and all(
-        math.isclose(chosen["params"][k], v, rel_tol=1e-12) for k, v in base_values.items())
-    if base_best:  # the spec's own gains are the best: the lint just run is the spec's
-        lint_before, chosen = lint_after, None
-    else:
+    client, cluster = (None, None) if workers == 0 and scheduler is None else \
+        _client(workers, scheduler)
+    try:
+        study, results = run_study(folder, tun, make_task, trials=settings.trials,
+                                   seed=settings.seed, span=settings.span, workers=workers,
+                                   scheduler=scheduler, resume=resume, plan=plan,
+                                   show_progress=show_progress, client=client,
+                                   timeout=settings.timeout)
+        base_values = {t.name: t.value for t in tun}
+        cands, lints = _candidates(spec_path, text, tree, results, bound, base_values,
+                                        settings)
         lint_before = (_full_lint(spec_path, text, settings.final_lint_samples)
                        if settings.final_lint_samples > 0 else [])
+        tasks = [make_task(-1, base_values, True, final)] + [
+            make_task(-2 - k, r["params"], True, final) for k, r in enumerate(cands)]
+        finals = list(_evaluate_batch(client, tasks))
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    before, chosen, after = finals[0], None, finals[0]
+    lint_after: list[str] = []
+    if cands:
+        k = min(range(len(cands)), key=lambda j: (float(finals[1 + j]["value"]), j))
+        if settings.verify_duration is None or float(finals[1 + k]["value"]) < float(
+                before["value"]):
+            chosen, after = cands[k], finals[1 + k]
+            after["trial"] = int(cands[k]["number"])
+            lint_after = lints[k]
     values = chosen["params"] if chosen is not None else base_values
-    before = evaluate(make_task(-1, base_values, series=True))
-    after = evaluate(make_task(-2, values, series=True)) if chosen is not None else before
     tuned_text = write_tuned(text, tree, values, note="tuned by regfb tune")
     Path(output).write_text(tuned_text)
     return write_report(folder, spec_path=spec_path, output=Path(output), tun=tun,
                         values=values, results=results, before=before, after=after,
                         lint_before=lint_before, lint_after=lint_after if chosen else lint_before,
                         tuned=chosen is not None, bound=bound, settings=settings,
-                        duration=duration, study_best=float(study.best_value)
-                        if math.isfinite(float(study.best_value)) else None)
+                        duration=final, study_best=float(study.best_value)
+                        if math.isfinite(float(study.best_value)) else None,
+                        engine=engine, search_duration=duration,
+                        verified=[{"trial": int(r["number"]), "search_value": float(r["value"]),
+                                   "value": float(f["value"]),
+                                   "worst_error": float(f["worst_error"])}
+                                  for r, f in zip(cands, finals[1:], strict=True)])
+
+
+def _candidates(spec_path: Path, text: str, tree: Any, results: dict[int, dict[str, Any]],
+                bound: float, base_values: dict[str, float],
+                settings: TuneSettings) -> tuple[list[dict[str, Any]], list[list[str]]]:
+    """The best trials that pass the whole lint (at most one, or ``settings.verify`` with a
+    verification horizon; the spec's own gains excluded), of the five best, and their lint."""
+    from regfb_codegen.tools.tune.evaluate import rescore
+
+    ranked = sorted((r for r in results.values() if r["status"] == "ok"),
+                    key=lambda r: (rescore(r, bound), r["number"]))
+    want = max(1, settings.verify) if settings.verify_duration is not None else 1
+    cands: list[dict[str, Any]] = []
+    lints: list[list[str]] = []
+    for r in ranked[:5 + want - 1]:
+        if all(math.isclose(r["params"][k], v, rel_tol=1e-12) for k, v in base_values.items()):
+            if settings.verify_duration is None:
+                break  # the spec's own gains are the best: nothing to tune
+            continue
+        lint = (_full_lint(spec_path, write_tuned(text, tree, r["params"]),
+                           settings.final_lint_samples)
+                if settings.final_lint_samples > 0 else [])
+        if not lint:
+            cands.append(r)
+            lints.append(lint)
+            if len(cands) >= want:
+                break
+    return cands, lints
