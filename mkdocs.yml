@@ -43,6 +43,7 @@ nav:
   - Tuning the gains: tuning.md
   - regfb tune, measured:
       - "Sec. 5.1 from the printed gains": tune/paper_5_1_printed/report.md
+      - "Sec. 5.1 on the realistic plant (MuJoCo)": tune/paper_5_1_realistic_printed/report.md
       - "3-link camera arm": tune/arm3_camera/report.md
       - "2-link reach": tune/arm2_reach/report.md
   - The output folder: output.md

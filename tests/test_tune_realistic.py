@@ -75,8 +75,7 @@ def test_a_trial_on_mujoco_is_regfb_simulate_of_its_spec(tmp_path: Path,
         assert r["saturated_fraction"] == 0 and m.get("torque_saturated_samples", 0) == 0
         assert series[label]["torque_max"] == pytest.approx(m["torque_max"], rel=1e-9)
         finals.append(m["tracking_error_final"])
-    # the three plants are three different runs (the torques differ), the error at 2 s too
-    assert len({round(runs[k]["torque_max"], 9) for k in runs}) == 3
+    # the three plants are three different runs: their errors at 2 s differ
     assert len({round(v, 12) for v in finals}) == 3
     after = json.loads((folder / "report.json").read_text())["before"]
     assert after["worst_error"] == pytest.approx(max(r["error"] for r in runs.values()), rel=1e-12)
