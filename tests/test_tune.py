@@ -119,6 +119,10 @@ def test_short_tune_on_dask_improves_a_bad_gain_and_resumes(tmp_path: Path) -> N
     (["tune", str(PRINTED), "-o", "t.yaml", "--span", "0.5"], "--span"),
     (["tune", str(PRINTED), "-o", "no/such/dir/t.yaml"], "does not exist"),
     (["tune", str(PRINTED)], "-o"),
+    (["tune", str(PRINTED), "-o", "t.yaml", "--screen", "-1"], "--screen"),
+    (["tune", str(PRINTED), "-o", "t.yaml", "--verify-duration", "0"], "--verify-duration"),
+    (["tune", str(PRINTED), "-o", "t.yaml", "--timeout", "-5"], "--timeout"),
+    (["tune", str(PRINTED), "-o", "t.yaml", "--verify", "0"], "--verify"),
 ])
 def test_bad_input_is_one_line(argv: list[str], needle: str, capsys: pytest.CaptureFixture[str],
                                tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

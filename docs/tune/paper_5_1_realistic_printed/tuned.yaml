@@ -7,7 +7,9 @@
 # The robot, plant, sensing, engine and region geometry are those of
 # specs/paper_5_1_realistic.yaml (see the reasons there: the wider r-band b_E1 = pi/4 and
 # kappa_E1 = 0.67 are geometry, not gains). The start of `regfb tune` on the realistic plant in
-# the README ("Gain tuning, measured"); the printed gains stall on this plant.
+# the README ("Gain tuning, measured"). Measured in MuJoCo over 60 s: 0.527 mm over the last period
+# on this plant, 0.449 mm with the model's links x1.3, 101.7 mm with x0.7 (at the torque limit for
+# 23.6 % of the samples).
 name: paper_5_1_realistic_printed
 description: >
   2-link SCARA of Sec. 5.1 with joint friction, armature, torque limits, 2^17-count encoders and one
