@@ -517,19 +517,11 @@ def _cmd_measure_target(args: argparse.Namespace) -> int:
             continue
         rec = target_cost.measure_target(m, duration, log=lambda s: print(s, file=sys.stderr))
         target_cost.record_in_manifest(out, rec)
-        for prec in ("double", "float"):
-            g, c = rec[prec]["golden_vectors"], rec[prec]["closed_loop"]
-            print(f"{m.name} {prec}: golden vectors {g['mean']:,.0f} / {g['worst']:,} "
-                  f"(tau error {g['tau_error']:.2g}); closed loop {c['duration']:g} s "
-                  f"{c['mean']:,.0f} / {c['worst']:,} ({100 * c['share_of_period']:.1f} % of "
-                  f"the period, estimate); vs host {c['target_vs_host']:.3g}"
-                  + target_cost.bound_note(c["bound"]))
-            if g["refused"] or not c["success"] or not c["bound"]["ok"]:
-                if c["bound"]["problem"]:
-                    print(f"{m.name} {prec}: bound not met: {c['bound']['problem']}",
-                          file=sys.stderr)
-                status = EXIT_CHECK
-        print(f"{out / 'manifest.json'}: cortex_m4_instructions recorded")
+        lines, problems, ok = target_cost.record_lines(m.name, rec)
+        print("\n".join(lines + [f"{out / 'manifest.json'}: cortex_m4_instructions recorded"]))
+        if problems:
+            print("\n".join(problems), file=sys.stderr)
+        status = status if ok else EXIT_CHECK
     return status
 
 

@@ -213,7 +213,9 @@ def test_measure_target_exits_1_with_the_reason_when_a_float_bound_fails(tmp_pat
                                      "before_event": 0.0, "count_flips": 0})}}}
               for p in ("double", "float")}
     monkeypatch.setattr(target_cost, "measure_target", lambda m, d, log=None: record)
-    monkeypatch.setattr(target_cost, "record_in_manifest", lambda folder, rec: out)
+    monkeypatch.setattr(target_cost, "record_in_manifest", lambda folder, rec, key=None: out)
+    monkeypatch.setattr(target_cost, "measure_sizes",
+                        lambda folder, prefix: {p: {"text": 1} for p in ("double", "float")})
     capsys.readouterr()
     assert main(["measure-target", SPEC, "-o", str(out)]) == 1
     err = capsys.readouterr().err

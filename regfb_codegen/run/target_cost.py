@@ -50,7 +50,7 @@ from regfb_codegen.errors import ToolError
 from regfb_codegen.run.float_bound import TRAJECTORY_BOUND
 
 __all__ = ["measure_target", "measure_sizes", "golden_counts", "record_in_manifest",
-           "bound_note", "CPI",
+           "bound_note", "record_lines", "CPI",
            "CLOCK_HZ", "DURATION"]
 
 #: Cycles per instruction of the share estimate (single-cycle ALU/FPU, 2-cycle loads, branch
@@ -155,6 +155,40 @@ def bound_note(b: dict[str, Any]) -> str:
     where = "the run" if b["first_event"] is None else f"sample {b['first_event']}"
     return (f" (controller error {b['controller_error_over_bound']:.2g} of its bound; "
             f"{b['before_event']:.2g} before {where}; {b['count_flips']} encoder count flips)")
+
+
+def record_lines(name: str, rec: dict[str, Any]) -> tuple[list[str], list[str], bool]:
+    """The lines ``regfb measure-target`` prints for one ``cortex_m4_instructions`` record.
+
+    Parameters
+    ----------
+    name : str
+        The spec's name.
+    rec : dict
+        The record of :func:`measure_target`.
+
+    Returns
+    -------
+    tuple of (list of str, list of str, bool)
+        The summary lines per build (standard output), the problems (standard error) and
+        whether every build met its contract (no refused vector, the run finished, its bound
+        held).
+    """
+    out: list[str] = []
+    err: list[str] = []
+    ok = True
+    for prec in ("double", "float"):
+        g, c = rec[prec]["golden_vectors"], rec[prec]["closed_loop"]
+        out.append(f"{name} {prec}: golden vectors {g['mean']:,.0f} / {g['worst']:,} "
+                   f"(tau error {g['tau_error']:.2g}); closed loop {c['duration']:g} s "
+                   f"{c['mean']:,.0f} / {c['worst']:,} ({100 * c['share_of_period']:.1f} % of "
+                   f"the period, estimate); vs host {c['target_vs_host']:.3g}"
+                   + bound_note(c["bound"]))
+        if g["refused"] or not c["success"] or not c["bound"]["ok"]:
+            if c["bound"]["problem"]:
+                err.append(f"{name} {prec}: bound not met: {c['bound']['problem']}")
+            ok = False
+    return out, err, ok
 
 
 def _version(cmd: list[str]) -> str:
