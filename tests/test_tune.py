@@ -130,3 +130,58 @@ def test_bad_input_is_one_line(argv: list[str], needle: str, capsys: pytest.Capt
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and needle in err and "Traceback" not in err
+
+
+def _record(number: int, errors_m: list[float], sat: list[float], jump: float = 0.0,
+            failed: bool = False) -> dict[str, object]:
+    """A trial result as :func:`regfb_codegen.tools.tune.evaluate.evaluate` logs it, by hand."""
+    runs = [{"label": f"run {i}", "error": e, "failed": failed, "saturated_fraction": s,
+             "torque_max_jump": jump, "torque_max": 10.0, "t_converge": 5.0}
+            for i, (e, s) in enumerate(zip(errors_m, sat, strict=True))]
+    return {"number": number, "status": "failed" if failed else "ok", "runs": runs,
+            "violations": [], "params": {"controller.k_p": float(number + 2)}}
+
+
+def test_a_near_limit_trial_ranks_above_a_stall_and_is_never_accepted() -> None:
+    from regfb_codegen.tools.tune.evaluate import accepted, rescore
+    from regfb_codegen.tools.tune.tune import _candidates
+
+    bound = 1e-3
+    # 0.92 / 0.50 / 0.80 mm, at the 20 N m limit on 0.25 % of the samples (the start's transient)
+    near = _record(3, [0.92e-3, 0.50e-3, 0.80e-3], [0.0025, 0.0024, 0.0027])
+    stall = _record(7, [0.44, 0.44, 0.44], [0.0, 0.0, 0.0])  # 0.44 m off the circle, no limit
+    clean = _record(9, [1.4e-3, 1.4e-3, 1.5e-3], [0.0, 0.0, 0.0])
+    failed = _record(11, [float("nan")], [0.0], failed=True)
+    s_near, s_stall, s_clean = (rescore(r, bound) for r in (near, stall, clean))
+    # the stall scores log10(440) = 2.64 with no penalty; the near-limit trial ranks above it
+    assert s_stall == pytest.approx(np.log10(440.0))
+    assert s_near < s_stall < rescore(failed, bound)
+    # a clean 1.4-1.5 mm result still ranks above the one at the limit
+    assert s_clean < s_near
+    # more samples at the limit rank lower, graded
+    worse = _record(4, [0.92e-3, 0.50e-3, 0.80e-3], [0.01, 0.0, 0.0])
+    assert s_near < rescore(worse, bound) < rescore(failed, bound) + 3.0
+    # the result is never one with a sample at a limit, even when it ranks best
+    assert not accepted(near) and accepted(clean) and not accepted(failed)
+    best_sat = _record(5, [0.1e-3] * 3, [1e-5, 0.0, 0.0])
+    assert rescore(best_sat, bound) < s_clean
+    results = {r["number"]: r for r in (near, stall, clean, best_sat)}
+    cands, _ = _candidates(Path("unused.yaml"), "", None, results, bound,
+                           {"controller.k_p": 1.0}, TuneSettings(final_lint_samples=0))
+    assert [c["number"] for c in cands] == [9]
+
+
+def test_torque_jump_above_the_spec_s_bound_is_a_graded_penalty() -> None:
+    from regfb_codegen.tools.tune.evaluate import rescore
+
+    bound, limit = 1e-3, 1.0
+    calm = _record(1, [0.9e-3] * 3, [0.0] * 3, jump=0.31)   # the hand-set gains' 0.31 N m
+    chatter = _record(2, [0.9e-3] * 3, [0.0] * 3, jump=9.5)  # the earlier tuned gains' 9.5 N m
+    worse = _record(3, [0.9e-3] * 3, [0.0] * 3, jump=11.2)
+    # below the bound, and without a bound, no penalty: the error's log alone
+    assert rescore(calm, bound, limit) == pytest.approx(np.log10(0.9))
+    assert rescore(chatter, bound) == pytest.approx(np.log10(0.9))
+    assert rescore(calm, bound, limit) < rescore(chatter, bound, limit) < rescore(worse, bound,
+                                                                                  limit)
+    # graded, not a failure: a chattering 0.9 mm trial ranks above a 0.44 m stall
+    assert rescore(worse, bound, limit) < rescore(_record(4, [0.44] * 3, [0.0] * 3), bound, limit)

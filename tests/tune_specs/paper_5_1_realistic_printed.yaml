@@ -132,6 +132,7 @@ simulation:
   duration: 60
   checks:                      # regfb simulate exits 1 if a bound is exceeded
     tracking_error_max_last_period: 1.0e-3   # m, the acceptance target (README)
+    torque_max_jump: 1.0                     # N m, as specs/paper_5_1_realistic.yaml
   rate_hz: 1000
   mode: sampled
   backend: c

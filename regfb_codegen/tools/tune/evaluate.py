@@ -13,9 +13,17 @@ by its sources) and runs every run of the robustness set on the lean sampled loo
 
 The score (smaller is better) is ``log10(e / bound)``, ``e`` the worst over the runs of the
 largest tracking error over the last trajectory period (a run that stops, diverges or leaves a
-finite error undefined counts as :data:`FAILED_RATIO` times the bound), plus, when a run reaches
-a torque limit (``robot.torque_limits``), :data:`SATURATED` and :data:`SATURATION` times the
-largest fraction of samples at the limit (a torque spike at the limit scores as a failed run). A trial whose
+finite error undefined counts as :data:`FAILED_RATIO` times the bound), plus two graded
+penalties. When a run reaches a torque limit (``robot.torque_limits``): :data:`SATURATED` plus
+:data:`SATURATION` times the largest fraction of samples at the limit, at most
+:data:`SATURATION_CAP` (a trial 0.9 times the bound at the limit for 0.25 % of its samples, the
+start's transient, scores about 0.5, above one that stalls 440 times the bound off the path,
+2.64, so that the sampler searches near it; a run at the limit is still outside the proof, and
+:func:`regfb_codegen.tools.tune.tune.run_tune` never accepts a result with a sample at a
+limit: :func:`accepted`). When the spec bounds ``simulation.checks.torque_max_jump``:
+:data:`JUMP` times ``log10(jump / limit)`` for the largest change of the torque between samples
+above it, at most :data:`JUMP_CAP` (measured at the control rate: on MuJoCo, or the lean loop
+with ``decimate = 1``; the lean loop's coarser grid does not measure it). A trial whose
 lint finds an unwaived violation scores :data:`INFEASIBLE` plus a tenth per violation; a spec
 the loader refuses, :data:`INVALID`. A trial with a violation is neither compiled nor run; the runs stop at the first failed one (its score is then
 known to be at least that of a failure), which prunes hopeless trials at the cost of one run.
@@ -44,16 +52,22 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["TrialTask", "evaluate", "rescore", "FAILED_RATIO", "SATURATED", "SATURATION",
-           "INFEASIBLE", "INVALID"]
+__all__ = ["TrialTask", "evaluate", "rescore", "accepted", "FAILED_RATIO", "SATURATED",
+           "SATURATION", "SATURATION_CAP", "JUMP", "JUMP_CAP", "INFEASIBLE", "INVALID"]
 
 #: A failed run counts as this many times the bound (score 3).
 FAILED_RATIO = 1.0e3
-#: Score added when a run reaches a torque limit (that of a failed run: the proof assumes unbounded
-#: torque).
-SATURATED = 3.0
-#: Weight of the saturated fraction of samples in the score.
-SATURATION = 2.0
+#: Score added when a run reaches a torque limit (graded: plus :data:`SATURATION` times the
+#: fraction of samples at the limit; the result is never one at a limit, :func:`accepted`).
+SATURATED = 0.3
+#: Weight of the saturated fraction of samples in the score (1 % of the samples: +1).
+SATURATION = 100.0
+#: Largest saturation penalty (that of a failed run).
+SATURATION_CAP = 3.0
+#: Weight of ``log10(torque_max_jump / limit)`` above the spec's ``torque_max_jump``.
+JUMP = 0.5
+#: Largest torque-jump penalty.
+JUMP_CAP = 1.5
 #: Score of a trial with an unwaived lint violation (plus 0.1 per violation).
 INFEASIBLE = 4.0
 #: Score of a trial the loader refuses.
@@ -93,6 +107,8 @@ class TrialTask:
         the spec's plant); the rows of ``pi`` are the same plants for regfb's loop.
     screen : float
         With ``engine = "mujoco"``: the screen's ratio to the bound (0: no screen).
+    jump_max : float
+        The spec's ``simulation.checks.torque_max_jump`` [N m] (0: none), a graded penalty.
     """
 
     number: int
@@ -111,6 +127,7 @@ class TrialTask:
     engine: str = "regfb"
     scales: tuple[float | None, ...] = ()
     screen: float = 0.0
+    jump_max: float = 0.0
 
 
 def _load(task: TrialTask) -> Any:
@@ -183,6 +200,9 @@ def _run_one(model: Any, backend: Any, task: TrialTask, i: int,
     row = {"label": task.labels[i], "error": err if ok else float("nan"), "failed": not ok,
            "outcome": c["outcome"], "t_converge": _num(c["t_converge"]),
            "torque_max": _num(m.get("torque_max")),
+           "torque_max_jump": (_num(m.get("torque_max_jump"))
+                               if (task.engine == "mujoco" and not lean) or task.decimate == 1
+                               else float("nan")),
            "saturated_fraction": int(m.get("torque_saturated_samples", 0) or 0) / samples,
            "wall_s": float(m["wall_time_s"])}
     if task.series and "error_series" in m:
@@ -259,14 +279,32 @@ def evaluate(task: TrialTask) -> dict[str, Any]:
     return _score(out, task)
 
 
-def rescore(result: dict[str, Any], bound: float) -> float:
+def rescore(result: dict[str, Any], bound: float, jump_max: float = 0.0) -> float:
     """The score of a logged trial result under the present rules (a study continued after a
     change of the rules is ranked consistently)."""
     if result.get("status") == "invalid":
         return INVALID
-    task = TrialTask(-1, "", "", np.zeros((0, 1)), np.zeros((0, 1)), (), 0.0, bound)
+    task = TrialTask(-1, "", "", np.zeros((0, 1)), np.zeros((0, 1)), (), 0.0, bound,
+                     jump_max=jump_max)
     out = {"runs": list(result.get("runs", [])), "violations": list(result.get("violations", []))}
     return float(_score(out, task)["value"])
+
+
+def accepted(result: dict[str, Any]) -> bool:
+    """Whether a trial result may be the tuned one: its runs all made (status ``ok``) and none
+    with a sample at a torque limit (the proof assumes unbounded torque; docs/spec.md
+    ``robot.torque_limits``)."""
+    runs = list(result.get("runs", []))
+    return result.get("status") == "ok" and bool(runs) and all(
+        float(r.get("saturated_fraction", 0.0)) == 0.0 for r in runs)
+
+
+def _jump_penalty(runs: list[dict[str, Any]], limit: float) -> float:
+    jumps = [float(r.get("torque_max_jump", float("nan"))) for r in runs]
+    worst = max((j for j in jumps if math.isfinite(j)), default=0.0)
+    if limit <= 0 or worst <= limit:
+        return 0.0
+    return min(JUMP_CAP, JUMP * math.log10(worst / limit))
 
 
 def _score(out: dict[str, Any], task: TrialTask) -> dict[str, Any]:
@@ -276,7 +314,8 @@ def _score(out: dict[str, Any], task: TrialTask) -> dict[str, Any]:
     sat = max((r["saturated_fraction"] for r in runs), default=0.0)
     value = math.log10(max(worst, 1e-12) / task.bound)
     if sat > 0:  # a run at a torque limit is outside the proof (docs/spec.md robot.torque_limits)
-        value += SATURATED + SATURATION * sat
+        value += min(SATURATION_CAP, SATURATED + SATURATION * sat)
+    value += _jump_penalty(runs, task.jump_max)
     failed = any(r["failed"] for r in runs)
     status = "failed" if failed else "ok"
     if out["violations"]:

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from regfb_codegen.errors import SpecError
-from regfb_codegen.tools.tune.evaluate import TrialTask
+from regfb_codegen.tools.tune.evaluate import TrialTask, accepted
 from regfb_codegen.tools.tune.study import _client, _evaluate_batch
 from regfb_codegen.tools.tune.yamledit import read_tree, tunables, write_tuned
 
@@ -137,6 +137,12 @@ def _bound(model: Any) -> float:
     return float(b) if b is not None and b > 0 else 1e-3
 
 
+def _jump_max(model: Any) -> float:
+    """``simulation.checks.torque_max_jump`` [N m], else 0 (none)."""
+    b = dict(model.spec.simulation.checks).get("torque_max_jump")
+    return float(b) if b is not None and b > 0 else 0.0
+
+
 def _full_lint(path: Path, text: str, samples: int) -> list[str]:
     """Unwaived violations of the whole lint of a spec text."""
     from regfb_codegen.checks.lint import lint
@@ -198,6 +204,7 @@ def run_tune(spec_path: str | Path, output: str | Path, folder: str | Path,
     final = float(settings.verify_duration or duration)
     q0, pi, labels = robustness_set(model, settings)
     bound = _bound(model)
+    jump_max = _jump_max(model)
     engine = _engine(model, settings)
     scales = _scales(q0.shape[0], settings)
 
@@ -206,7 +213,7 @@ def run_tune(spec_path: str | Path, output: str | Path, folder: str | Path,
         return TrialTask(number, str(spec_path), write_tuned(text, tree, values), q0, pi, labels,
                          duration if horizon is None else horizon, bound, settings.decimate,
                          settings.lint_samples, settings.lint_starts, series, engine=engine,
-                         scales=scales, screen=settings.screen)
+                         scales=scales, screen=settings.screen, jump_max=jump_max)
 
     digest = hashlib.sha256(text.encode()).hexdigest()
     plan = settings.plan(digest, [t.name for t in tun])
@@ -220,7 +227,7 @@ def run_tune(spec_path: str | Path, output: str | Path, folder: str | Path,
                                    timeout=settings.timeout)
         base_values = {t.name: t.value for t in tun}
         cands, lints = _candidates(spec_path, text, tree, results, bound, base_values,
-                                        settings)
+                                   settings, jump_max)
         lint_before = (_full_lint(spec_path, text, settings.final_lint_samples)
                        if settings.final_lint_samples > 0 else [])
         tasks = [make_task(-1, base_values, True, final)] + [
@@ -233,8 +240,9 @@ def run_tune(spec_path: str | Path, output: str | Path, folder: str | Path,
             cluster.close()
     before, chosen, after = finals[0], None, finals[0]
     lint_after: list[str] = []
-    if cands:
-        k = min(range(len(cands)), key=lambda j: (float(finals[1 + j]["value"]), j))
+    ok = [j for j in range(len(cands)) if accepted(finals[1 + j])]  # none at a limit
+    if ok:
+        k = min(ok, key=lambda j: (float(finals[1 + j]["value"]), j))
         if settings.verify_duration is None or float(finals[1 + k]["value"]) < float(
                 before["value"]):
             chosen, after = cands[k], finals[1 + k]
@@ -258,13 +266,15 @@ def run_tune(spec_path: str | Path, output: str | Path, folder: str | Path,
 
 def _candidates(spec_path: Path, text: str, tree: Any, results: dict[int, dict[str, Any]],
                 bound: float, base_values: dict[str, float],
-                settings: TuneSettings) -> tuple[list[dict[str, Any]], list[list[str]]]:
-    """The best trials that pass the whole lint (at most one, or ``settings.verify`` with a
+                settings: TuneSettings,
+                jump_max: float = 0.0) -> tuple[list[dict[str, Any]], list[list[str]]]:
+    """The best accepted trials (:func:`.evaluate.accepted`: every run made, none with a sample
+    at a torque limit) that pass the whole lint (at most one, or ``settings.verify`` with a
     verification horizon; the spec's own gains excluded), of the five best, and their lint."""
     from regfb_codegen.tools.tune.evaluate import rescore
 
-    ranked = sorted((r for r in results.values() if r["status"] == "ok"),
-                    key=lambda r: (rescore(r, bound), r["number"]))
+    ranked = sorted((r for r in results.values() if accepted(r)),
+                    key=lambda r: (rescore(r, bound, jump_max), r["number"]))
     want = max(1, settings.verify) if settings.verify_duration is not None else 1
     cands: list[dict[str, Any]] = []
     lints: list[list[str]] = []
