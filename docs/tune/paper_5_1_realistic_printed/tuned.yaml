@@ -56,7 +56,7 @@ regions:
         # N = 4 both potentials vanish cubically at their boundaries, so the hand-over must happen
         # where both still pull: at q2 = 0.7 rad f_E1 = -0.107 (pi/15: -0.0005 at the r-edge).
         half_width: pi/4       # b_E1
-        k_r: 238.8               # tuned by regfb tune (was 100); k_rE1 as printed
+        k_r: 151.0               # tuned by regfb tune (was 100); k_rE1 as printed
     internal:
       # Eq. (8): h_I11 = (q2 - pi)^2 - b_I11^2 <= 0 around q2 = pi.
       # CHOICE k_rI11 = k_rE1 (not printed).
@@ -64,7 +64,7 @@ regions:
         joint: 2
         center: pi
         half_width: pi/10      # b_I11
-        k_r: 13.57  # tuned by regfb tune (was 100)
+        k_r: 274.1  # tuned by regfb tune (was 100)
   desired:                     # regions in x = p, Eqs. (24)-(27), (34)-(39)
     external:
       - center: [0.0, 0.0]     # p_E1
@@ -74,7 +74,7 @@ regions:
         # printed circle (|p_d| <= 0.4734 m), as Eq. (47) asks; with 0.65 the stiffer P_E pushes the
         # arm inwards where the circle leaves 0.4667 m (N = 2: 3.6 mm over the last period).
         kappa: 0.67            # kappa_E1
-        k_x: 518.4              # tuned by regfb tune (was 6000); k_xE1 as printed
+        k_x: 1537.0              # tuned by regfb tune (was 6000); k_xE1 as printed
         # CHOICE weight region as paper_5_1_singularity.yaml (c = 0.6 m, kappa_w1 = 0.8, outside
         # the reference region; see the reasons there).
         weight: {semi_axes: [0.6, 0.6], kappa: 0.8, beyond_reference_region: true}
@@ -83,15 +83,15 @@ regions:
         semi_axes: [0.112, 0.112]   # b_111 = b_112
         order: 2               # n_I11
         kappa: 1.5             # kappa_I11
-        k_x: 3.465e+04            # tuned by regfb tune (was 200000); k_xI11 as printed
+        k_x: 1.301e+04            # tuned by regfb tune (was 200000); k_xI11 as printed
         # CHOICE k_c11 = 20 (= k_T1/3 > k_T1/N), as tests/tune_specs/paper_5_1_printed.yaml.
-        k_c: 182.9  # tuned by regfb tune (was 20)
+        k_c: 59.92  # tuned by regfb tune (was 20)
         # CHOICE weight region as paper_5_1_singularity.yaml (d = 0.25 m, kappa_w11 = 0.7).
         weight: {semi_axes: [0.25, 0.25], kappa: 0.7}
     task:                      # Eq. (27): absolute boundary positions per side
       lower: [-0.51, -0.51]    # p_b1k where p_1k <= p_d1k
       upper: [0.51, 0.51]      # p_b1k where p_1k >  p_d1k
-      k_T: 2.812                  # tuned by regfb tune (was 60); k_T1 as printed
+      k_T: 16.57                  # tuned by regfb tune (was 60); k_T1 as printed
 
 trajectory:                    # Eqs. (48)-(49): p_d = p_c + w(p) p_v(t)
   constant: [-0.35, 0.13]
@@ -99,16 +99,16 @@ trajectory:                    # Eqs. (48)-(49): p_d = p_c + w(p) p_v(t)
   period: 2*pi/0.4
 
 controller:                    # Eqs. (53)-(54)
-  k_p: 1.924                       # tuned by regfb tune (was 1); as printed
-  alpha_x: 9.251  # tuned by regfb tune (was 1)
-  alpha_r: 0.06008  # tuned by regfb tune (was 1)
-  K_s: [0.000129, 0.000129]        # tuned by regfb tune (was 0.0005, 0.0005); as printed
+  k_p: 1.526                       # tuned by regfb tune (was 1); as printed
+  alpha_x: 4.621  # tuned by regfb tune (was 1)
+  alpha_r: 0.1391  # tuned by regfb tune (was 1)
+  K_s: [0.0002911, 0.0002911]        # tuned by regfb tune (was 0.0005, 0.0005); as printed
 
 adaptation:                    # Eq. (55)
   # CHOICE theta_d: the base parameters of the planar chain with the armature merged and one
   # viscous and one Coulomb column per joint (docs/theory.md "Friction and armature"); the paper
   # prints L_d with 2 entries, one value is used for all nine.
-  L_d: [0.001258]                 # tuned by regfb tune (was 0.001); as printed
+  L_d: [7.435e-05]                 # tuned by regfb tune (was 0.001); as printed
   theta0: nominal              # theta_hat(0) from the robot section: the model's mass and friction
 
 simulation:
@@ -132,6 +132,7 @@ simulation:
   duration: 60
   checks:                      # regfb simulate exits 1 if a bound is exceeded
     tracking_error_max_last_period: 1.0e-3   # m, the acceptance target (README)
+    torque_max_jump: 1.0                     # N m, as specs/paper_5_1_realistic.yaml
   rate_hz: 1000
   mode: sampled
   backend: c

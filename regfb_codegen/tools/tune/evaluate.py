@@ -291,11 +291,11 @@ def rescore(result: dict[str, Any], bound: float, jump_max: float = 0.0) -> floa
 
 
 def accepted(result: dict[str, Any]) -> bool:
-    """Whether a trial result may be the tuned one: its runs all made (status ``ok``) and none
-    with a sample at a torque limit (the proof assumes unbounded torque; docs/spec.md
-    ``robot.torque_limits``)."""
+    """Whether a trial result may be the tuned one: its runs all made on the spec's engine
+    (status ``ok``, not stopped by the screen) and none with a sample at a torque limit (the
+    proof assumes unbounded torque; docs/spec.md ``robot.torque_limits``)."""
     runs = list(result.get("runs", []))
-    return result.get("status") == "ok" and bool(runs) and all(
+    return result.get("status") == "ok" and not result.get("screened") and bool(runs) and all(
         float(r.get("saturated_fraction", 0.0)) == 0.0 for r in runs)
 
 
