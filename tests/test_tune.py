@@ -163,6 +163,7 @@ def test_a_near_limit_trial_ranks_above_a_stall_and_is_never_accepted() -> None:
     assert s_near < rescore(worse, bound) < rescore(failed, bound) + 3.0
     # the result is never one with a sample at a limit, even when it ranks best
     assert not accepted(near) and accepted(clean) and not accepted(failed)
+    assert not accepted({**stall, "screened": True})  # the screen's run alone: not a result
     best_sat = _record(5, [0.1e-3] * 3, [1e-5, 0.0, 0.0])
     assert rescore(best_sat, bound) < s_clean
     results = {r["number"]: r for r in (near, stall, clean, best_sat)}
