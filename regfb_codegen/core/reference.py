@@ -37,10 +37,12 @@ import numpy as np
 from regfb_codegen.core.reproducible import TRANSCENDENTAL, correctly_rounded
 from regfb_codegen.errors import GenerationError
 
-__all__ = ["ReferenceFunction", "reference", "evaluate"]
+__all__ = ["ReferenceFunction", "reference", "evaluate", "EXACT_BINARY", "EXACT_UNARY"]
 
 
-_BINARY_NUMPY: dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]] = {
+#: The binary instructions NumPy evaluates exactly as the generated C does (IEEE-rounded
+#: arithmetic, comparisons, selections), by CasADi operation name.
+EXACT_BINARY: dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]] = {
     "ADD": np.add, "SUB": np.subtract, "MUL": np.multiply, "DIV": np.divide,
     "FMOD": np.fmod, "COPYSIGN": np.copysign,
     "LT": lambda a, b: (a < b).astype(float), "LE": lambda a, b: (a <= b).astype(float),
@@ -51,7 +53,8 @@ _BINARY_NUMPY: dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]] = {
     "FMAX": lambda a, b: np.where((a >= b) | (b != b), a, b),
     "IF_ELSE_ZERO": lambda c, x: np.where(c != 0, x, 0.0),
 }
-_UNARY_NUMPY: dict[str, Callable[[np.ndarray], np.ndarray]] = {
+#: The unary instructions NumPy evaluates exactly as the generated C does, by operation name.
+EXACT_UNARY: dict[str, Callable[[np.ndarray], np.ndarray]] = {
     "NEG": np.negative, "SQRT": np.sqrt, "FABS": np.abs, "FLOOR": np.floor, "CEIL": np.ceil,
     "SQ": lambda a: a * a, "TWICE": lambda a: a + a, "INV": lambda a: 1.0 / a,
     "NOT": lambda a: (a == 0).astype(float),
@@ -91,7 +94,7 @@ class ReferenceFunction:
         self.program: list[tuple[str, tuple[int, ...], tuple[int, ...], float]] = []
         for k in range(f.n_instructions()):
             op = names.get(f.instruction_id(k), f"?{f.instruction_id(k)}")
-            if op not in _BINARY_NUMPY and op not in _UNARY_NUMPY and op not in TRANSCENDENTAL and \
+            if op not in EXACT_BINARY and op not in EXACT_UNARY and op not in TRANSCENDENTAL and \
                     op not in ("CONST", "INPUT", "OUTPUT", "REMAINDER"):
                 raise GenerationError(f"function {self.name!r}: operation OP_{op} is not "
                                       "supported by the reference evaluator")
@@ -151,7 +154,7 @@ class ReferenceFunction:
              outs: list[np.ndarray], arg: Any) -> None:
         """The instruction loop of :meth:`__call__` (floating-point errors ignored: a 0/0 is NaN
         as in C)."""
-        unary, binary = _UNARY_NUMPY, _BINARY_NUMPY
+        unary, binary = EXACT_UNARY, EXACT_BINARY
         for op, ins, res, const in self.program:
             if op in binary:
                 w[res[0]] = binary[op](arg(ins[0]), arg(ins[1]))
